@@ -1,0 +1,49 @@
+"""robotadapt: adaptive control of manipulators whose model is uncertain or simplified.
+
+Numbers are float64 throughout: importing robotadapt enables JAX's 64-bit mode.
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+from . import sam  # noqa: E402
+from .dynamics import (  # noqa: E402
+    bias_vector,
+    coriolis_vector,
+    forward_dynamics,
+    forward_kinematics,
+    geometric_jacobian,
+    gravity_vector,
+    inverse_dynamics,
+    kinetic_energy,
+    mass_matrix,
+    mvg,
+    regressor,
+    regressor_offset,
+    rnea,
+    solve_spd,
+)
+from .errors import ConfigError, ModelError, RobotadaptError, SimulationError  # noqa: E402
+from .model import (  # noqa: E402
+    AbstractConstraint,
+    AbstractModel,
+    Chain,
+    ConstrainedModel,
+    Link,
+    LinearParameterModel,
+    body_from_inertial_vector,
+    inertial_parameters,
+    inertial_vector,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AbstractConstraint", "AbstractModel", "Chain", "ConfigError", "ConstrainedModel", "Link",
+    "LinearParameterModel", "ModelError", "RobotadaptError", "SimulationError", "bias_vector",
+    "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
+    "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
+    "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
+    "rnea", "sam", "solve_spd",
+]

@@ -1,0 +1,23 @@
+"""Rigid-body algorithms: kinematics, recursive Newton-Euler and the terms derived from it."""
+
+from .kinematics import forward_kinematics, geometric_jacobian
+from .linalg import solve_spd
+from .rnea import rnea
+from .terms import (
+    bias_vector,
+    coriolis_vector,
+    forward_dynamics,
+    gravity_vector,
+    inverse_dynamics,
+    kinetic_energy,
+    mass_matrix,
+    mvg,
+    regressor,
+    regressor_offset,
+)
+
+__all__ = [
+    "bias_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics", "geometric_jacobian",
+    "gravity_vector", "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor",
+    "regressor_offset", "rnea", "solve_spd",
+]

@@ -1,0 +1,152 @@
+"""Mass matrix, Coriolis and gravity vectors, forward dynamics and regressor of any model.
+
+All of them derive from the model's one inverse-dynamics function
+(:meth:`robotadapt.model.base.AbstractModel.inverse_dynamics_with`), thesis eq 2.1::
+
+    tau = M(q) qdd + V(q, qd) + G(q)
+
+* ``M`` column ``j`` is the inverse dynamics at ``qd = 0``, ``qdd = e_j`` without gravity;
+* ``V`` is the inverse dynamics at ``qdd = 0`` without gravity;
+* ``G`` is the inverse dynamics at ``qd = qdd = 0`` with gravity;
+* the regressor is the Jacobian of the inverse dynamics with respect to the parameters,
+  exact because the dynamics are affine in them.
+
+Every function takes an optional ``params`` (the model's parameter vector) so that an
+estimate can be evaluated without building a new model.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from ._coordinates import as_coordinates
+from .linalg import solve_spd
+
+
+def _params(model, params):
+    return model.parameters if params is None else jnp.asarray(params, dtype=float)
+
+
+def inverse_dynamics(model, q, qd, qdd, params=None):
+    """``M(q) qdd + V(q, qd) + G(q)`` for any model.
+
+    Parameters
+    ----------
+    model : AbstractModel
+        A :class:`~robotadapt.Chain`, constrained or linear-in-parameters model.
+    q, qd, qdd : array_like, shape (..., n_dof)
+    params : array_like, shape (n_params,), optional
+        Parameters to use instead of ``model.parameters``.
+
+    Returns
+    -------
+    jax.Array, shape (..., n_dof)
+    """
+    return model.inverse_dynamics_with(_params(model, params), q, qd, qdd)
+
+
+def mass_matrix(model, q, params=None):
+    """Joint-space inertia matrix ``M(q)``, shape ``(..., n_dof, n_dof)``, symmetric positive definite.
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> M = ra.mass_matrix(ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE), [0.0, 1.0])
+    >>> round(float(M[1, 1]), 6)  # m2 + m3
+    77.7
+    """
+    n = model.n_dof
+    q = as_coordinates(q, n, "q")
+    unit = jnp.eye(n)
+    q_columns = jnp.broadcast_to(q[..., None, :], q.shape[:-1] + (n, n))
+    # Row j of `columns` is M e_j; M is symmetric, the transpose keeps the convention explicit.
+    columns = model.inverse_dynamics_with(
+        _params(model, params), q_columns, jnp.zeros_like(q_columns), unit, gravity=False
+    )
+    return jnp.swapaxes(columns, -1, -2)
+
+
+def coriolis_vector(model, q, qd, params=None):
+    """Coriolis and centrifugal vector ``V(q, qd) = C(q, qd) qd``, shape ``(..., n_dof)``."""
+    q = as_coordinates(q, model.n_dof, "q")
+    return model.inverse_dynamics_with(_params(model, params), q, qd, jnp.zeros_like(q), gravity=False)
+
+
+def gravity_vector(model, q, params=None):
+    """Gravity vector ``G(q) = dU/dq``, shape ``(..., n_dof)``."""
+    q = as_coordinates(q, model.n_dof, "q")
+    zeros = jnp.zeros_like(q)
+    return model.inverse_dynamics_with(_params(model, params), q, zeros, zeros, gravity=True)
+
+
+def bias_vector(model, q, qd, params=None):
+    """``V(q, qd) + G(q)``: the generalized force at zero acceleration, shape ``(..., n_dof)``."""
+    q = as_coordinates(q, model.n_dof, "q")
+    return model.inverse_dynamics_with(_params(model, params), q, qd, jnp.zeros_like(q), gravity=True)
+
+
+def mvg(model, q, qd, params=None):
+    """``(M, V, G)`` of eq 2.1 at ``(q, qd)``: shapes ``(..., n, n)``, ``(..., n)``, ``(..., n)``."""
+    return (
+        mass_matrix(model, q, params),
+        coriolis_vector(model, q, qd, params),
+        gravity_vector(model, q, params),
+    )
+
+
+def forward_dynamics(model, q, qd, tau, params=None):
+    """Accelerations ``qdd = M^-1 (tau - V - G)`` produced by the generalized forces ``tau``.
+
+    Parameters
+    ----------
+    model : AbstractModel
+    q, qd, tau : array_like, shape (..., n_dof)
+    params : array_like, optional
+
+    Returns
+    -------
+    jax.Array, shape (..., n_dof)
+    """
+    tau = as_coordinates(tau, model.n_dof, "tau")
+    return solve_spd(mass_matrix(model, q, params), tau - bias_vector(model, q, qd, params))
+
+
+def regressor(model, q, qd, qdd):
+    """Regressor ``Y(q, qd, qdd)`` with ``inverse_dynamics(model, q, qd, qdd, p) = Y p + tau_0``.
+
+    For a :class:`~robotadapt.Chain` the parameters are the standard inertial parameters
+    and ``tau_0 = 0``, so ``Y @ inertial_parameters(chain) == rnea(chain, ...)``. For a
+    :class:`~robotadapt.LinearParameterModel` ``tau_0`` is the share of the dynamics held
+    fixed outside its parameters (see :func:`regressor_offset`).
+
+    Returns
+    -------
+    jax.Array, shape (..., n_dof, n_params)
+        Exact: the dynamics are affine in the parameters, so their Jacobian is constant in them.
+
+    Examples
+    --------
+    >>> import numpy as np, robotadapt as ra
+    >>> chain = ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE)
+    >>> q, qd, qdd = [0.3, 1.2], [0.5, -0.2], [1.0, 2.0]
+    >>> Y = ra.regressor(chain, q, qd, qdd)
+    >>> bool(np.allclose(Y @ ra.inertial_parameters(chain), ra.rnea(chain, q, qd, qdd)))
+    True
+    """
+
+    def forces(params):
+        return model.inverse_dynamics_with(params, q, qd, qdd)
+
+    return jax.jacfwd(forces)(model.parameters)
+
+
+def regressor_offset(model, q, qd, qdd):
+    """``tau_0 = inverse_dynamics(model, q, qd, qdd, 0)``: the part of the dynamics outside the parameters."""
+    return model.inverse_dynamics_with(jnp.zeros_like(model.parameters), q, qd, qdd)
+
+
+def kinetic_energy(model, q, qd, params=None):
+    """``T = qd^T M(q) qd / 2`` (J)."""
+    qd = as_coordinates(qd, model.n_dof, "qd")
+    return 0.5 * jnp.einsum("...i,...ij,...j->...", qd, mass_matrix(model, q, params), qd)
