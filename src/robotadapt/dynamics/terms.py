@@ -150,3 +150,66 @@ def kinetic_energy(model, q, qd, params=None):
     """``T = qd^T M(q) qd / 2`` (J)."""
     qd = as_coordinates(qd, model.n_dof, "qd")
     return 0.5 * jnp.einsum("...i,...ij,...j->...", qd, mass_matrix(model, q, params), qd)
+
+
+def coriolis_matrix_product(model, q, qd, v, params=None):
+    """``C(q, qd) v`` with ``C`` built from the Christoffel symbols of ``M(q)``.
+
+    This is the factorisation with ``Mdot - 2C`` skew-symmetric (the one passivity-based
+    controllers need)::
+
+        [C v]_i = 1/2 [ (D_qd M) v + (D_v M) qd - grad_q (qd^T M v) ]_i
+
+    computed with forward- and reverse-mode differentiation of :func:`mass_matrix`. For a
+    rigid-body model ``C(q, qd) qd == coriolis_vector(model, q, qd)``.
+
+    Parameters
+    ----------
+    model : AbstractModel
+    q, qd, v : array_like, shape (..., n_dof)
+
+    Returns
+    -------
+    jax.Array, shape (..., n_dof)
+    """
+    n = model.n_dof
+    q = as_coordinates(q, n, "q")
+    qd = as_coordinates(qd, n, "qd")
+    v = as_coordinates(v, n, "v")
+    q, qd, v = jnp.broadcast_arrays(q, qd, v)
+
+    def inertia(position):
+        return mass_matrix(model, position, params)
+
+    def directional(direction):
+        return jax.jvp(inertia, (q,), (direction,))[1]
+
+    def power(position):
+        return jnp.einsum("...i,...ij,...j->...", qd, inertia(position), v)
+
+    _, pull_back = jax.vjp(power, q)
+    gradient = pull_back(jnp.ones(q.shape[:-1]))[0]
+    return 0.5 * (
+        jnp.einsum("...ij,...j->...i", directional(qd), v)
+        + jnp.einsum("...ij,...j->...i", directional(v), qd)
+        - gradient
+    )
+
+
+def passivity_forces(model, q, qd, qd_ref, qdd_ref, params=None):
+    """``M(q) qdd_r + C(q, qd) qd_r + G(q) + (V(q, qd) - C(q, qd) qd)`` (Slotine-Li).
+
+    The last bracket is the part of ``V`` that is not Coriolis/centrifugal (e.g. friction
+    terms of an augmented model); it is zero for a rigid-body model. The result is affine in
+    the parameters, so its Jacobian is the Slotine-Li regressor.
+
+    Returns
+    -------
+    jax.Array, shape (..., n_dof)
+    """
+    params = _params(model, params)
+    coriolis = coriolis_matrix_product(model, q, qd, qd_ref, params)
+    non_christoffel = coriolis_vector(model, q, qd, params) - coriolis_matrix_product(model, q, qd, qd, params)
+    inertial = model.inverse_dynamics_with(params, q, jnp.zeros_like(jnp.asarray(qd, dtype=float)), qdd_ref,
+                                           gravity=True)
+    return inertial + coriolis + non_christoffel

@@ -6,6 +6,7 @@ import abc
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 
 
 class AbstractModel(eqx.Module):
@@ -46,6 +47,15 @@ class AbstractModel(eqx.Module):
     @abc.abstractmethod
     def parameter_names(self) -> tuple[str, ...]:
         """One name per entry of :attr:`parameters`."""
+
+    def validity_margin(self, q) -> jax.Array:
+        """Positive where ``q`` (shape ``(..., n_dof)``) lies in the model's valid region, shape ``(...)``.
+
+        Unbounded models return ones; a constrained model reports its constraint's margin
+        (e.g. distance from the stretched-arm singularity). The simulator stops a run where
+        the plant's margin is not positive.
+        """
+        return jnp.ones(jnp.shape(q)[:-1])
 
     @abc.abstractmethod
     def inverse_dynamics_with(self, params, q, qd, qdd, *, gravity: bool = True) -> jax.Array:

@@ -93,6 +93,9 @@ class ConstrainedModel(AbstractModel):
     def parameter_names(self):
         return self.base.parameter_names
 
+    def validity_margin(self, q):
+        return self.constraint.validity_margin(q)
+
     def full_state(self, q, qd, qdd):
         """Full coordinates, velocities and accelerations ``(phi, J qd, J qdd + Jdot qd)``."""
         q = as_coordinates(q, self.n_dof, "q")

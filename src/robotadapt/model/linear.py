@@ -110,6 +110,9 @@ class LinearParameterModel(AbstractModel):
     def parameter_names(self):
         return self.names
 
+    def validity_margin(self, q):
+        return self.base.validity_margin(q)
+
     def base_parameters(self, params=None):
         """The base model's parameters ``matrix @ p + offset`` for ``p`` (default :attr:`parameters`)."""
         params = self.values if params is None else jnp.asarray(params, dtype=float)

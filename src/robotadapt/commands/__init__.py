@@ -1,0 +1,1 @@
+"""Subcommands of the ``robotadapt`` command line, one module each (see :mod:`robotadapt.cli`)."""

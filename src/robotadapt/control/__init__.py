@@ -1,0 +1,1 @@
+"""Controllers of robotadapt: computed torque, PD, adaptive laws, and gain design."""

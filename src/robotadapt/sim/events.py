@@ -1,0 +1,143 @@
+"""Time-varying plant parameters (events) and measurement noise for the simulator."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import ModelError
+from ..model.chain import Chain
+
+
+class ParameterSchedule(eqx.Module):
+    """Piecewise-constant plant parameters: ``values[i]`` holds from ``times[i-1]`` to ``times[i]``.
+
+    A payload step is a schedule, not a special case: ``values[0]`` before ``times[0]``,
+    ``values[1]`` after it, and so on. The values are array leaves, so a sweep over payloads
+    is a ``vmap`` over schedules without recompiling.
+
+    Parameters
+    ----------
+    times : array_like, shape (E,)
+        Strictly increasing event times (s).
+    values : array_like, shape (E + 1, n_params)
+        Plant parameter vectors, in the plant model's :attr:`parameter_names` order.
+    """
+
+    times: jax.Array
+    values: jax.Array
+
+    def __init__(self, times, values):
+        self.times = jnp.asarray(times, dtype=float).reshape(-1)
+        self.values = jnp.asarray(values, dtype=float)
+        if self.values.ndim != 2 or self.values.shape[0] != self.times.shape[0] + 1:
+            raise ModelError(f"values must have shape ({self.times.shape[0] + 1}, n_params) for "
+                             f"{self.times.shape[0]} event time(s), got {self.values.shape}")
+        if not isinstance(self.times, jax.core.Tracer) and np.any(np.diff(np.asarray(self.times)) <= 0):
+            raise ModelError(f"event times must be strictly increasing, got {np.asarray(self.times).tolist()}")
+
+    @classmethod
+    def constant(cls, params):
+        """No events: ``params`` throughout."""
+        return cls(jnp.zeros((0,)), jnp.asarray(params, dtype=float)[None, :])
+
+    @classmethod
+    def steps(cls, initial, events: Sequence[tuple[float, object]]):
+        """``initial`` parameters, then each ``(time, params)`` from its time on."""
+        times = [time for time, _ in events]
+        return cls(times, jnp.stack([jnp.asarray(initial, dtype=float)] + [jnp.asarray(p, dtype=float) for _, p in events]))
+
+    def at(self, t):
+        """Parameters in force at time ``t`` (s), shape ``(n_params,)``."""
+        return self.values[jnp.searchsorted(self.times, t, side="right")]
+
+
+def _chain_of(model):
+    """The :class:`Chain` at the bottom of a stack of wrapped models, and the path to it."""
+    path = []
+    while not isinstance(model, Chain):
+        if not hasattr(model, "base"):
+            raise ModelError(f"{type(model).__name__} is not built on a Chain, so it has no links to load")
+        path.append("base")
+        model = model.base
+    return model, path
+
+
+def with_link_mass(model, link: int, mass):
+    """Parameters of ``model`` with the body of chain link ``link`` given mass ``mass`` (kg).
+
+    The body keeps its COM and its inertia about the COM; e.g. the SAM payload is the last
+    link. Works for a :class:`Chain` and for models built on one (constrained, augmented).
+
+    Returns
+    -------
+    jax.Array, shape (n_params,)
+    """
+    chain, path = _chain_of(model)
+    links = chain.links
+    index = link if link >= 0 else len(links) + link
+    if not 0 <= index < len(links):
+        raise ModelError(f"link index {link} is out of range for a {len(links)}-link chain")
+    loaded = eqx.tree_at(lambda c: c.links[index].mass, chain, jnp.asarray(mass, dtype=float))
+    if path:
+        def locate(m):
+            for attribute in path:
+                m = getattr(m, attribute)
+            return m
+
+        return eqx.tree_at(locate, model, loaded).parameters
+    return loaded.parameters
+
+
+def payload_schedule(plant, events: Sequence[tuple[float, float]], link: int = -1):
+    """A schedule of payload masses: ``events = [(time, mass), ...]`` on chain link ``link``.
+
+    Examples
+    --------
+    The thesis's case 3, a step from 10 to 225 kg at t = 2 s:
+
+    >>> import robotadapt as ra
+    >>> plant = ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE)
+    >>> schedule = payload_schedule(plant, [(2.0, 225.0)])
+    >>> float(schedule.at(1.0)[30]), float(schedule.at(2.5)[30])
+    (10.0, 225.0)
+    """
+    return ParameterSchedule.steps(plant.parameters, [(time, with_link_mass(plant, link, mass)) for time, mass in events])
+
+
+class MeasurementNoise(eqx.Module):
+    """Sensor model applied to what the controller sees (the plant itself is not disturbed).
+
+    Parameters
+    ----------
+    q_std, qd_std : array_like, shape (n,) or scalar
+        Standard deviations of white Gaussian noise on positions and velocities.
+    q_quantum : array_like, shape (n,) or scalar
+        Encoder resolution: positions are rounded to multiples of it (0 disables).
+    """
+
+    q_std: jax.Array
+    qd_std: jax.Array
+    q_quantum: jax.Array
+
+    def __init__(self, q_std=0.0, qd_std=0.0, q_quantum=0.0):
+        self.q_std = jnp.asarray(q_std, dtype=float)
+        self.qd_std = jnp.asarray(qd_std, dtype=float)
+        self.q_quantum = jnp.asarray(q_quantum, dtype=float)
+        for name in ("q_std", "qd_std", "q_quantum"):
+            value = getattr(self, name)
+            if not isinstance(value, jax.core.Tracer) and np.any(np.asarray(value) < 0):
+                raise ModelError(f"{name} must be >= 0, got {np.asarray(value).tolist()}")
+
+    def apply(self, key, q, qd):
+        """Noisy, quantised ``(q, qd)``."""
+        key_q, key_qd = jax.random.split(key)
+        q_noisy = q + self.q_std * jax.random.normal(key_q, q.shape)
+        qd_noisy = qd + self.qd_std * jax.random.normal(key_qd, qd.shape)
+        safe_quantum = jnp.where(self.q_quantum > 0, self.q_quantum, 1.0)
+        q_noisy = jnp.where(self.q_quantum > 0, jnp.round(q_noisy / safe_quantum) * safe_quantum, q_noisy)
+        return q_noisy, qd_noisy

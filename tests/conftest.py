@@ -1,0 +1,71 @@
+"""Shared fixtures: the standard robots of the thesis and a seeded random-chain factory.
+
+``oracles.Robot`` objects are the oracles' independent description (typed from the thesis
+tables); the ``*_chain`` fixtures are the library's models of the same robots.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import oracles
+import robotadapt as ra
+
+
+@pytest.fixture(scope="session")
+def true_params():
+    """Table 4.1 "True" row (as in ``robotadapt.sam``)."""
+    return dict(ra.sam.TABLE_4_1_TRUE)
+
+
+@pytest.fixture(scope="session")
+def full_params(true_params):
+    """Table 4.1 "True" plus nonzero Ixx1, Ixx2 and a payload inertia."""
+    return {**true_params, **oracles.EXTRA_INERTIA}
+
+
+@pytest.fixture(scope="session")
+def simple_chain(true_params):
+    return ra.sam.simple_chain(true_params)
+
+
+@pytest.fixture(scope="session")
+def complex_chain(true_params):
+    return ra.sam.complex_chain(true_params)
+
+
+@pytest.fixture(scope="session")
+def simple_chain_full(full_params):
+    return ra.sam.simple_chain(full_params)
+
+
+@pytest.fixture(scope="session")
+def complex_chain_full(full_params):
+    return ra.sam.complex_chain(full_params)
+
+
+@pytest.fixture(scope="session")
+def random_robot():
+    """Factory ``random_robot(seed, n_links=None) -> (oracles.Robot, robotadapt.Chain)``."""
+
+    def make(seed, n_links=None):
+        robot = oracles.random_robot(seed, n_links)
+        return robot, robot.to_chain()
+
+    return make
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Print the largest disagreement measured against every oracle in this session."""
+    if not oracles.DISAGREEMENTS:
+        return
+    terminalreporter.section("largest disagreement per oracle (abs, abs / max|oracle|)")
+    width = max(len(name) for name in oracles.DISAGREEMENTS)
+    for name, (error, relative) in sorted(oracles.DISAGREEMENTS.items()):
+        terminalreporter.write_line(f"{name:<{width}}  {error:10.3e}  {relative:10.3e}")

@@ -1,0 +1,629 @@
+"""Independent oracles for the dynamics tests (test-only code).
+
+Nothing here imports robotadapt's dynamics: every quantity is re-derived from the thesis
+(Olson 2003) and from textbook mechanics by a different route from the library's
+Newton-Euler recursion on scalar tuples.
+
+* Kinematics: 4x4 homogeneous matrices, each DH row the product of four elementary
+  transforms ``RotX(alpha) TransX(a) RotZ(theta) TransZ(d)`` (Craig eq 3.6).
+* Dynamics: the Lagrangian ``L = T - U`` with ``T = sum 1/2 m v_c.v_c + 1/2 w.(R I R^T) w``
+  (``w`` from ``Rdot R^T``) and ``U = -sum m g.p_c``; the equations of motion
+  ``tau = d2L/dqd2 qdd + d2L/dqd dq qd - dL/dq`` by JAX autodiff, or by sympy.
+* Closed forms typed from the thesis (eqs 2.5, 2.8/2.9, 2.10, 2.26, 2.31, 2.35, 3.29, 4.6)
+  and from ``docs/thesis-notes.md`` (3R closed form, errata).
+
+A robot for the oracles is a :class:`Robot`: joint kinds (static) plus plain numpy arrays.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import sympy as sp
+
+jax.config.update("jax_enable_x64", True)
+
+G0 = 9.81
+
+DISAGREEMENTS: dict[str, tuple[float, float]] = {}
+"""Largest disagreement per oracle seen in this session: (max abs, max abs / max |oracle|)."""
+
+
+def compare(oracle, got, expected, rtol=1e-10, atol=0.0):
+    """Assert ``got`` matches the oracle's ``expected`` and record the disagreement under ``oracle``.
+
+    The test passes when ``max|got - expected| <= atol + rtol * max(1, max|expected|)``; the
+    recorded relative figure is ``max|got - expected| / max|expected|``.
+    """
+    got, expected = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
+    assert got.shape == expected.shape, f"{oracle}: shape {got.shape} != {expected.shape}"
+    error = float(np.max(np.abs(got - expected))) if got.size else 0.0
+    scale = float(np.max(np.abs(expected))) if expected.size else 0.0
+    relative = error / scale if scale > 0 else error
+    old_abs, old_rel = DISAGREEMENTS.get(oracle, (0.0, 0.0))
+    DISAGREEMENTS[oracle] = (max(old_abs, error), max(old_rel, relative))
+    bound = atol + rtol * max(1.0, scale)
+    assert error <= bound, f"{oracle}: max abs disagreement {error:.3e} > {bound:.3e} (scale {scale:.3e})"
+    return error, relative
+
+
+# --------------------------------------------------------------------------------------
+# Robot description (plain data)
+# --------------------------------------------------------------------------------------
+
+
+class Robot(NamedTuple):
+    """A serial chain for the oracles.
+
+    kinds : tuple of {"revolute", "prismatic", "fixed"}, one per link
+    dh : (n, 4) rows ``(a_{i-1}, alpha_{i-1}, d_i, theta_i)`` (constants)
+    mass : (n,)
+    com : (n, 3) in frame {i}
+    inertia : (n, 3, 3) about the COM, in frame {i}'s axes
+    gravity : (3,) in the base frame
+    """
+
+    kinds: tuple
+    dh: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+
+    @property
+    def n_dof(self):
+        return sum(k != "fixed" for k in self.kinds)
+
+    def to_chain(self):
+        """The same robot as a library :class:`robotadapt.Chain` (data only)."""
+        import robotadapt as ra
+
+        links = [
+            ra.Link(a=row[0], alpha=row[1], d=row[2], theta=row[3], joint=kind, mass=m, com=c, inertia=i,
+                    name=str(k + 1))
+            for k, (kind, row, m, c, i) in enumerate(zip(self.kinds, self.dh, self.mass, self.com, self.inertia))
+        ]
+        return ra.Chain(links, gravity=self.gravity)
+
+
+def random_inertia(rng, scale=1.0):
+    """A physical inertia tensor: principal moments from a random mass distribution, rotated.
+
+    ``I1 = b + c, I2 = a + c, I3 = a + b`` with second moments ``a, b, c > 0`` always obeys
+    the triangle inequality; a random orthogonal matrix rotates the principal axes.
+    """
+    a, b, c = rng.uniform(0.01, 1.0, size=3) * scale
+    moments = np.diag([b + c, a + c, a + b])
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q @ np.diag(np.sign(np.diag(r)))
+    return q @ moments @ q.T
+
+
+def random_robot(seed, n_links=None):
+    """A random chain of ``n_links`` (default ``2 + seed % 5``) links, mixed joint kinds, >= 2 moving."""
+    rng = np.random.default_rng(seed)
+    n = 2 + seed % 5 if n_links is None else n_links
+    while True:
+        kinds = tuple(rng.choice(["revolute", "revolute", "prismatic", "fixed"], size=n))
+        if sum(k != "fixed" for k in kinds) >= min(2, n):
+            break
+    dh = np.column_stack([
+        rng.uniform(-1.0, 1.0, n),           # a
+        rng.uniform(-np.pi, np.pi, n),       # alpha
+        rng.uniform(-0.5, 0.5, n),           # d
+        rng.uniform(-np.pi, np.pi, n),       # theta
+    ])
+    mass = rng.uniform(0.5, 5.0, n)
+    com = rng.uniform(-0.5, 0.5, (n, 3))
+    inertia = np.stack([random_inertia(rng) for _ in range(n)])
+    direction = rng.normal(size=3)
+    gravity = G0 * direction / np.linalg.norm(direction)
+    return Robot(tuple(str(k) for k in kinds), dh, mass, com, inertia, gravity)
+
+
+def random_state(robot, rng, batch=()):
+    n = robot.n_dof
+    q = rng.uniform(-np.pi, np.pi, batch + (n,))
+    qd = rng.uniform(-2.0, 2.0, batch + (n,))
+    qdd = rng.uniform(-3.0, 3.0, batch + (n,))
+    return q, qd, qdd
+
+
+# --------------------------------------------------------------------------------------
+# SAM models typed from the thesis tables (independently of robotadapt.sam)
+# --------------------------------------------------------------------------------------
+
+TABLE_4_1_TRUE = dict(m1=89.3, m2=67.7, m3=10.0, Lc1=0.60, Lc2=0.75, Iyy1=45.0, Izz1=45.0, Iyy2=35.0, Izz2=35.0)
+EXTRA_INERTIA = dict(Ixx1=3.0, Ixx2=2.0, Ixx3=0.4, Iyy3=0.7, Izz3=0.9)
+"""Nonzero Ixx and a payload inertia (physical: triangle inequality holds) for harder tests."""
+
+
+def _p(params, name):
+    return float(params.get(name, 0.0))
+
+
+def sam_simple_robot(params, L2=1.372, g=G0):
+    """First Table 2.2 (RP), COMs eq 2.6, inertias eq 2.7; payload point mass at frame {3}."""
+    P = lambda n: _p(params, n)  # noqa: E731
+    dh = np.array([
+        [0.0, 0.0, 0.0, np.pi / 2],
+        [0.0, np.pi / 2, 0.0, 0.0],
+        [0.0, -np.pi / 2, -L2, 0.0],
+    ])
+    mass = np.array([P("m1"), P("m2"), P("m3")])
+    com = np.array([[0.0, -P("Lc1"), 0.0], [0.0, -P("Lc2"), 0.0], [0.0, 0.0, 0.0]])
+    inertia = np.stack([np.diag([P("Ixx1"), P("Iyy1"), P("Izz1")]), np.diag([P("Ixx2"), P("Iyy2"), P("Izz2")]),
+                        np.diag([P("Ixx3"), P("Iyy3"), P("Izz3")])])
+    return Robot(("revolute", "prismatic", "fixed"), dh, mass, com, inertia, np.array([0.0, 0.0, -g]))
+
+
+def sam_complex_robot(params, L1=1.5, L2=1.5, g=G0):
+    """Table 2.3 (3R): massless turntable; COMs along the links (erratum 6); payload at {4}."""
+    P = lambda n: _p(params, n)  # noqa: E731
+    dh = np.array([
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, np.pi / 2, 0.0, 0.0],
+        [L1, 0.0, 0.0, 0.0],
+        [L2, 0.0, 0.0, 0.0],
+    ])
+    mass = np.array([0.0, P("m1"), P("m2"), P("m3")])
+    com = np.array([[0.0, 0.0, 0.0], [P("Lc1"), 0.0, 0.0], [P("Lc2"), 0.0, 0.0], [0.0, 0.0, 0.0]])
+    inertia = np.stack([np.zeros((3, 3)), np.diag([P("Ixx1"), P("Iyy1"), P("Izz1")]),
+                        np.diag([P("Ixx2"), P("Iyy2"), P("Izz2")]), np.diag([P("Ixx3"), P("Iyy3"), P("Izz3")])])
+    return Robot(("revolute", "revolute", "revolute", "fixed"), dh, mass, com, inertia, np.array([0.0, 0.0, -g]))
+
+
+# --------------------------------------------------------------------------------------
+# 4x4 kinematics (JAX)
+# --------------------------------------------------------------------------------------
+
+
+def rot_x(angle):
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.array([[1.0, 0.0, 0.0, 0.0], [0.0, c, -s, 0.0], [0.0, s, c, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def rot_z(angle):
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def trans_x(length):
+    return jnp.eye(4).at[0, 3].set(length)
+
+
+def trans_z(length):
+    return jnp.eye(4).at[2, 3].set(length)
+
+
+def dh_transform(a, alpha, d, theta):
+    """Craig eq 3.6 as the product of its four screw factors."""
+    return rot_x(alpha) @ trans_x(a) @ rot_z(theta) @ trans_z(d)
+
+
+N_LINKS_MAX = 6
+"""The oracles pad every robot to this many links and coordinates, so one compilation serves all."""
+
+
+class Padded(NamedTuple):
+    """A :class:`Robot` as fixed-size arrays: joint value of link i is ``select[i] @ q``."""
+
+    dh: np.ndarray        # (N, 4)
+    revolute: np.ndarray  # (N,) 1.0 for a revolute link
+    prismatic: np.ndarray  # (N,)
+    select: np.ndarray    # (N, N)
+    mass: np.ndarray      # (N,)
+    com: np.ndarray       # (N, 3)
+    inertia: np.ndarray   # (N, 3, 3)
+    gravity: np.ndarray   # (3,)
+
+
+def pad(robot, size=N_LINKS_MAX):
+    n = len(robot.kinds)
+    if n > size:
+        raise ValueError(f"the oracles handle at most {size} links, got {n}")
+    revolute, prismatic, select = np.zeros(size), np.zeros(size), np.zeros((size, size))
+    k = 0
+    for i, kind in enumerate(robot.kinds):
+        if kind != "fixed":
+            select[i, k] = 1.0
+            k += 1
+        revolute[i] = kind == "revolute"
+        prismatic[i] = kind == "prismatic"
+
+    def grow(array):
+        out = np.zeros((size,) + array.shape[1:])
+        out[:n] = array
+        return out
+
+    return Padded(grow(robot.dh), revolute, prismatic, select, grow(robot.mass), grow(robot.com),
+                  grow(robot.inertia), np.asarray(robot.gravity, dtype=float))
+
+
+def _pad_q(q, size=N_LINKS_MAX):
+    q = jnp.asarray(q, dtype=float)
+    return jnp.concatenate([q, jnp.zeros(q.shape[:-1] + (size - q.shape[-1],))], axis=-1)
+
+
+def frame_transforms(padded, q):
+    """``T_0_i`` (4x4) of every (padded) frame, shape (N, 4, 4), for ``q`` of shape (N,)."""
+    values = padded.select @ q
+    theta = padded.dh[:, 3] + padded.revolute * values
+    d = padded.dh[:, 2] + padded.prismatic * values
+
+    def step(transform, row):
+        a, alpha, d_i, theta_i = row
+        transform = transform @ dh_transform(a, alpha, d_i, theta_i)
+        return transform, transform
+
+    rows = jnp.stack([padded.dh[:, 0], padded.dh[:, 1], d, theta], axis=-1)
+    return jax.lax.scan(step, jnp.eye(4), rows)[1]
+
+
+def _vee(skew):
+    return jnp.stack([skew[..., 2, 1], skew[..., 0, 2], skew[..., 1, 0]], axis=-1)
+
+
+def _bodies(padded, q):
+    transforms = frame_transforms(padded, q)
+    rotations = transforms[:, :3, :3]
+    centres = jnp.einsum("nij,nj->ni", rotations, padded.com) + transforms[:, :3, 3]
+    return rotations, centres
+
+
+def kinetic_energy(padded, q, qd):
+    """``sum 1/2 m v_c.v_c + 1/2 w.(R I R^T) w`` with ``w = vee(Rdot R^T)`` (J)."""
+    (rotations, _), (rotation_rates, velocities) = jax.jvp(partial(_bodies, padded), (q,), (qd,))
+    omegas = _vee(jnp.einsum("nij,nkj->nik", rotation_rates, rotations))
+    world_inertia = jnp.einsum("nij,njk,nlk->nil", rotations, padded.inertia, rotations)
+    translational = 0.5 * padded.mass * jnp.einsum("ni,ni->n", velocities, velocities)
+    rotational = 0.5 * jnp.einsum("ni,nij,nj->n", omegas, world_inertia, omegas)
+    return jnp.sum(translational + rotational)
+
+
+def potential_energy(padded, q):
+    """``U = -sum m g.p_c`` (J)."""
+    _, centres = _bodies(padded, q)
+    return -jnp.sum(padded.mass * (centres @ padded.gravity))
+
+
+def lagrangian(padded, q, qd):
+    return kinetic_energy(padded, q, qd) - potential_energy(padded, q)
+
+
+def euler_lagrange(lagrangian_fn, q, qd, qdd):
+    """``tau = d/dt(dL/dqd) - dL/dq`` for ``L(q, qd)``, by autodiff.
+
+    ``d/dt(dL/dqd) = d2L/dqd2 qdd + d2L/(dqd dq) qd`` is the directional derivative of the
+    momentum ``dL/dqd`` along ``(qd, qdd)``.
+    """
+    momentum = jax.grad(lagrangian_fn, argnums=1)
+    return jax.jvp(momentum, (q, qd), (qd, qdd))[1] - jax.grad(lagrangian_fn, argnums=0)(q, qd)
+
+
+def _no_gravity(padded):
+    return padded._replace(gravity=np.zeros(3))
+
+
+# The oracles are compiled once; a fast compile matters more here than fast code.
+_FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_llvm_disable_expensive_passes": True}
+_BATCH = 32
+
+
+@partial(jax.jit, compiler_options=_FAST_COMPILE)
+def _lagrange(padded, q, qd, qdd):
+    return jax.vmap(partial(euler_lagrange, partial(lagrangian, padded)))(q, qd, qdd)
+
+
+def _batched(function, padded, q, qd, qdd, *static):
+    """``function(padded, q, qd, qdd, *static)`` on chunks of a fixed size (one compilation)."""
+    q, qd, qdd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (q, qd, qdd)))
+    batch, width = q.shape[:-1], q.shape[-1]
+    q, qd, qdd = (x.reshape(-1, width) for x in (q, qd, qdd))
+    out = []
+    for start in range(0, q.shape[0], _BATCH):
+        chunk = [x[start:start + _BATCH] for x in (q, qd, qdd)]
+        short = _BATCH - chunk[0].shape[0]
+        chunk = [np.concatenate([x, np.zeros((short, width))]) for x in chunk]
+        out.append(np.asarray(function(padded, *chunk, *static))[: _BATCH - short])
+    return np.concatenate(out).reshape(batch + (width,))
+
+
+def _lagrange_padded(robot, q, qd, qdd, gravity=True):
+    padded = pad(robot)
+    padded = padded if gravity else _no_gravity(padded)
+    q, qd, qdd = (_pad_q(x) for x in (q, qd, qdd))
+    return _batched(_lagrange, padded, q, qd, qdd)[..., : robot.n_dof]
+
+
+def robot_lagrange_id(robot, q, qd, qdd):
+    """Inverse dynamics ``tau`` of a :class:`Robot` by Euler-Lagrange; batched, shape (..., n_dof)."""
+    return _lagrange_padded(robot, q, qd, qdd)
+
+
+def robot_lagrange_mvg(robot, q, qd):
+    """``(M, V, G)`` of eq 2.1 from the Lagrangian; batched.
+
+    Column j of ``M`` is ``d2L/dqd2 e_j``: the Euler-Lagrange force at ``qd = 0``, ``qdd = e_j``
+    without gravity; ``V`` is the force at ``qdd = 0`` without gravity and ``G = dU/dq`` the
+    force at rest.
+    """
+    n = robot.n_dof
+    q, qd = np.broadcast_arrays(np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+    zero = np.zeros_like(q)
+    unit = np.broadcast_to(np.eye(n), q.shape[:-1] + (n, n))
+    columns = _lagrange_padded(robot, np.broadcast_to(q[..., None, :], unit.shape), np.zeros(unit.shape), unit,
+                               gravity=False)
+    mass = np.swapaxes(columns, -1, -2)
+    coriolis = _lagrange_padded(robot, q, qd, zero, gravity=False)
+    gravity = _lagrange_padded(robot, q, zero, zero)
+    return mass, coriolis, gravity
+
+
+def robot_frames(robot, q):
+    """``T_0_i`` for i = 1..n_links from the oracle's 4x4 products, shape (n_links, 4, 4)."""
+    return frame_transforms(pad(robot), _pad_q(q))[: len(robot.kinds)]
+
+
+def robot_energy(robot, q, qd):
+    """Total mechanical energy ``T + U`` (J) from the oracle's own kinematics."""
+    padded = pad(robot)
+    return kinetic_energy(padded, _pad_q(q), _pad_q(qd)) + potential_energy(padded, _pad_q(q))
+
+
+# --------------------------------------------------------------------------------------
+# Christoffel symbols (an independent route to C from M alone)
+# --------------------------------------------------------------------------------------
+
+
+def christoffel_matrix(mass_fn, q, qd):
+    """``C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) qd_k`` and ``Mdot``.
+
+    ``mass_fn(q) -> (n, n)``; the derivative tensor ``dM[i, j, k] = dM_ij / dq_k`` is by jacfwd.
+    """
+    dm = jax.jacfwd(mass_fn)(q)
+    c = 0.5 * (jnp.einsum("ijk,k->ij", dm, qd) + jnp.einsum("ikj,k->ij", dm, qd) - jnp.einsum("jki,k->ij", dm, qd))
+    mdot = jnp.einsum("ijk,k->ij", dm, qd)
+    return c, mdot
+
+
+# --------------------------------------------------------------------------------------
+# Sympy Lagrange (small symbolic derivations)
+# --------------------------------------------------------------------------------------
+
+
+def _sym_dh(a, alpha, d, theta):
+    def rx(t):
+        return sp.Matrix([[1, 0, 0, 0], [0, sp.cos(t), -sp.sin(t), 0], [0, sp.sin(t), sp.cos(t), 0], [0, 0, 0, 1]])
+
+    def rz(t):
+        return sp.Matrix([[sp.cos(t), -sp.sin(t), 0, 0], [sp.sin(t), sp.cos(t), 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+    def tx(x):
+        m = sp.eye(4)
+        m[0, 3] = x
+        return m
+
+    def tz(x):
+        m = sp.eye(4)
+        m[2, 3] = x
+        return m
+
+    return rx(alpha) * tx(a) * rz(theta) * tz(d)
+
+
+def sympy_lagrange(kinds, dh_rows, masses, coms, inertias, gravity, q, qd, qdd):
+    """Symbolic ``tau`` of the Euler-Lagrange equations for a DH chain.
+
+    All arguments are sympy objects (``dh_rows`` a list of ``(a, alpha, d, theta)``,
+    ``coms`` 3x1 matrices, ``inertias`` 3x3 matrices, ``gravity`` 3x1). Returns a list of
+    expressions, one per coordinate. The angular velocity is ``vee(Rdot R^T)``, trig-simplified.
+    """
+    transform = sp.eye(4)
+    kinetic, potential = 0, 0
+    k = 0
+    for kind, (a, alpha, d, theta), m, c, inertia in zip(kinds, dh_rows, masses, coms, inertias):
+        if kind == "revolute":
+            theta = theta + q[k]
+            k += 1
+        elif kind == "prismatic":
+            d = d + q[k]
+            k += 1
+        transform = transform * _sym_dh(a, alpha, d, theta)
+        rotation = transform[:3, :3]
+        centre = rotation * c + transform[:3, 3]
+        velocity = sum((centre.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 1))
+        rotation_rate = sum((rotation.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 3))
+        skew = sp.simplify(rotation_rate * rotation.T)
+        omega = sp.Matrix([skew[2, 1], skew[0, 2], skew[1, 0]])
+        kinetic += sp.Rational(1, 2) * m * (velocity.T * velocity)[0] + sp.Rational(1, 2) * (
+            omega.T * rotation * inertia * rotation.T * omega)[0]
+        potential += -m * (gravity.T * centre)[0]
+    lag = kinetic - potential
+    tau = []
+    for i in range(len(q)):
+        p = lag.diff(qd[i])
+        tau.append(sum(p.diff(qd[j]) * qdd[j] + p.diff(q[j]) * qd[j] for j in range(len(q))) - lag.diff(q[i]))
+    return tau
+
+
+# --------------------------------------------------------------------------------------
+# Closed forms typed from the thesis and the notes
+# --------------------------------------------------------------------------------------
+
+
+def eq_2_8(params, q, qd, qdd):
+    """RP joint forces, thesis eq 2.8 (also valid with any diagonal inertias)."""
+    P = lambda n: _p(params, n)  # noqa: E731
+    _, d2 = q
+    th1d, d2d = qd
+    th1dd, d2dd = qdd
+    tau1 = (P("Izz1") + P("Iyy2") + P("m1") * P("Lc1") ** 2 + P("m2") * d2**2 + P("m3") * d2**2) * th1dd + (
+        2 * P("m2") * d2 + 2 * P("m3") * d2) * th1d * d2d
+    tau2 = (P("m2") + P("m3")) * d2dd - (P("m2") * d2 + P("m3") * d2) * th1d**2
+    return np.array([tau1, tau2])
+
+
+def eq_2_9(params, q, qd):
+    """RP ``(M, V, G)``, thesis eq 2.9."""
+    P = lambda n: _p(params, n)  # noqa: E731
+    _, d2 = q
+    th1d, d2d = qd
+    m = np.array([[P("Izz1") + P("Iyy2") + P("m1") * P("Lc1") ** 2 + P("m2") * d2**2 + P("m3") * d2**2, 0.0],
+                  [0.0, P("m2") + P("m3")]])
+    v = np.array([(2 * P("m2") * d2 + 2 * P("m3") * d2) * th1d * d2d, (-P("m2") * d2 - P("m3") * d2) * th1d**2])
+    return m, v, np.zeros(2)
+
+
+def eq_3_29(q, qd, qdd):
+    """Regressor of eq 3.29, typed literally: ``Y P = tau`` with ``P`` of eq 3.28."""
+    _, d = q
+    t1d, dd = qd
+    t1dd, ddd = qdd
+    a = d**2 * t1dd + 2 * d * t1d * dd
+    b = ddd - d * t1d**2
+    return np.array([[t1dd, t1dd, a, a], [0.0, 0.0, b, b]])
+
+
+def eq_3_28(params):
+    P = lambda n: _p(params, n)  # noqa: E731
+    return np.array([P("Izz1") + P("Iyy2"), P("m1") * P("Lc1") ** 2, P("m2"), P("m3")])
+
+
+def rr_closed_form(params, q, qd, R=1.5, g=G0):
+    """3R ``(M, V, G)`` from ``docs/thesis-notes.md`` §1 (L1 = L2 = R)."""
+    P = lambda n: _p(params, n)  # noqa: E731
+    m1, m2, m3, Lc1, Lc2 = P("m1"), P("m2"), P("m3"), P("Lc1"), P("Lc2")
+    L1 = L2 = R
+    _, t2, t3 = q
+    t1d, t2d, t3d = qd
+    s2, c2, s3, c3 = np.sin(t2), np.cos(t2), np.sin(t3), np.cos(t3)
+    s23, c23 = np.sin(t2 + t3), np.cos(t2 + t3)
+    K = m2 * Lc2 + m3 * L2
+    Ix, Iy, Iz = P("Ixx2") + P("Ixx3"), P("Iyy2") + P("Iyy3"), P("Izz2") + P("Izz3")
+    m11 = (P("Ixx1") * s2**2 + P("Iyy1") * c2**2 + Ix * s23**2 + Iy * c23**2 + m1 * Lc1**2 * c2**2
+           + m2 * (L1 * c2 + Lc2 * c23) ** 2 + m3 * (L1 * c2 + L2 * c23) ** 2)
+    # Partial derivatives of M11, written out by hand.
+    dm11_d3 = (2 * (Ix - Iy) * s23 * c23 - 2 * m2 * (L1 * c2 + Lc2 * c23) * Lc2 * s23
+               - 2 * m3 * (L1 * c2 + L2 * c23) * L2 * s23)
+    dm11_d2 = (2 * (P("Ixx1") - P("Iyy1")) * s2 * c2 - 2 * m1 * Lc1**2 * c2 * s2
+               - 2 * m2 * (L1 * c2 + Lc2 * c23) * (L1 * s2 + Lc2 * s23)
+               - 2 * m3 * (L1 * c2 + L2 * c23) * (L1 * s2 + L2 * s23) + 2 * (Ix - Iy) * s23 * c23)
+    m22 = P("Izz1") + Iz + m1 * Lc1**2 + m2 * (L1**2 + Lc2**2 + 2 * L1 * Lc2 * c3) + m3 * (
+        L1**2 + L2**2 + 2 * L1 * L2 * c3)
+    m23 = Iz + m2 * (Lc2**2 + L1 * Lc2 * c3) + m3 * (L2**2 + L1 * L2 * c3)
+    m33 = Iz + m2 * Lc2**2 + m3 * L2**2
+    M = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
+    V = np.array([
+        t1d * (dm11_d2 * t2d + dm11_d3 * t3d),
+        -0.5 * dm11_d2 * t1d**2 - L1 * K * s3 * (2 * t2d * t3d + t3d**2),
+        -0.5 * dm11_d3 * t1d**2 + L1 * K * s3 * t2d**2,
+    ])
+    G = np.array([0.0, g * ((m1 * Lc1 + (m2 + m3) * L1) * c2 + K * c23), g * K * c23])
+    return M, V, G
+
+
+def eq_2_5(q, L2):
+    """RP ``T_0_3`` of eq 2.5 with entry (2,2) corrected to ``-s1`` (erratum 4)."""
+    t1, d2 = q
+    c1, s1 = np.cos(t1), np.sin(t1)
+    return np.array([[-s1, -c1, 0, d2 * c1], [c1, -s1, 0, d2 * s1], [0, 0, 1, -L2], [0, 0, 0, 1]])
+
+
+def eq_2_10(q, L1, L2):
+    """3R ``T_0_4`` of eq 2.10 (printed as ``T_0_3``)."""
+    t1, t2, t3 = q
+    c1, s1, c2, s2 = np.cos(t1), np.sin(t1), np.cos(t2), np.sin(t2)
+    c23, s23 = np.cos(t2 + t3), np.sin(t2 + t3)
+    return np.array([
+        [c1 * c23, -c1 * s23, s1, L2 * c1 * c23 + L1 * c1 * c2],
+        [s1 * c23, -s1 * s23, -c1, L2 * s1 * c23 + L1 * s1 * c2],
+        [s23, c23, 0, L2 * s23 + L1 * s2],
+        [0, 0, 0, 1],
+    ])
+
+
+def eq_4_6(q):
+    """End-effector (x, y) velocity Jacobian of the RP model in ``(theta1, d)``, eq 4.6."""
+    t1, d = q
+    return np.array([[-d * np.sin(t1), np.cos(t1)], [d * np.cos(t1), np.sin(t1)]])
+
+
+# --------------------------------------------------------------------------------------
+# The constrained 3R model: IK and its derivatives (eqs 2.15, 2.26, 2.31, 2.35)
+# --------------------------------------------------------------------------------------
+
+
+def _wrap(angle):
+    return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+def ik_eq_2_26(x, Z=1.372, R=1.5, sign=1.0):
+    """``(theta2, theta3)`` for reach ``x`` at depth ``Z``: eq 2.15 and 2.26, corrected (erratum 14).
+
+    ``sign = +1`` is the ``+`` of the ``+-`` (elbow up), ``-1`` elbow down. Differentiable (jnp).
+    """
+    alpha = jnp.arctan(x / Z)
+    beta = 3.0 * jnp.pi / 2.0 + alpha
+    S = jnp.sqrt(x**2 + Z**2)
+    theta2 = _wrap(beta + sign * jnp.arccos(S**2 / (2.0 * S * R)))
+    s2, c2 = jnp.sin(theta2), jnp.cos(theta2)
+    theta3 = _wrap(jnp.arctan2(S * jnp.sin(beta) - R * s2, S * jnp.cos(beta) - R * c2) - theta2)
+    return theta2, theta3
+
+
+def jx_eq_2_31(theta2, theta3, R=1.5):
+    """``(dtheta2/dx, dtheta3/dx)`` of eq 2.31."""
+    s2, c2 = np.sin(theta2), np.cos(theta2)
+    s23, c23 = np.sin(theta2 + theta3), np.cos(theta2 + theta3)
+    den = R * (s2 * c23 - s23 * c2)
+    return np.array([-c23 / den, (c2 + c23) / den])
+
+
+def acc_eq_2_35(theta2, theta3, t2d, t3d, xdd, R=1.5, printed=False):
+    """``(theta2dd, theta3dd)`` of eq 2.35 with the erratum-16 fix (``printed=True``: as printed)."""
+    s3, c3 = np.sin(theta3), np.cos(theta3)
+    c2, c23 = np.cos(theta2), np.cos(theta2 + theta3)
+    t2dd = (xdd * c23 + (R * c3 + R) * t2d**2 + R * t3d**2 + 2 * R * t2d * t3d) / (R * s3)
+    cross = 3 * R if printed else 2 * R
+    t3dd = (-xdd * (c2 + c23) - (2 * R * c3 + 2 * R) * t2d**2 - (R * c3 + R) * t3d**2
+            - (2 * R * c3 + cross) * t2d * t3d) / (R * s3)
+    return np.array([t2dd, t3dd])
+
+
+@partial(jax.jit, compiler_options=_FAST_COMPILE)
+def _reduced_id(padded, qr, qdr, qddr, Z, R, sign):
+    def full(qr):
+        t2, t3 = ik_eq_2_26(qr[1], Z=Z, R=R, sign=sign)
+        return _pad_q(jnp.stack([qr[0], t2, t3]), padded.mass.shape[0])
+
+    def reduced_lagrangian(qr, qdr):
+        theta, theta_d = jax.jvp(full, (qr,), (qdr,))
+        return lagrangian(padded, theta, theta_d)
+
+    return jax.vmap(partial(euler_lagrange, reduced_lagrangian))(qr, qdr, qddr)
+
+
+def reduced_mvg(robot3r, qr, qdr, Z=1.372, R=1.5, sign=1.0):
+    """``(M_r, V_r, G_r)`` in ``(theta1, x)`` from ``L_r(q_r, qd_r) = L(theta(q_r), J qd_r)``.
+
+    ``theta(q_r) = (theta1, eq 2.26)`` is the oracle IK and the Euler-Lagrange equations of
+    ``L_r`` come by autodiff: column j of ``M_r`` is the force at ``qd_r = 0, qdd_r = e_j``
+    without gravity, ``V_r`` the force at ``qdd_r = 0`` without gravity, ``G_r`` the force at
+    rest with gravity. Batched: ``qr, qdr`` of shape (..., 2).
+    """
+    qr, qdr = np.broadcast_arrays(np.asarray(qr, dtype=float), np.asarray(qdr, dtype=float))
+    padded = pad(robot3r, size=len(robot3r.kinds))
+    free = _no_gravity(padded)
+    zero = np.zeros_like(qr)
+    unit = np.broadcast_to(np.eye(2), qr.shape[:-1] + (2, 2))
+    static = (Z, R, float(sign))
+    columns = _batched(_reduced_id, free, np.broadcast_to(qr[..., None, :], unit.shape), np.zeros(unit.shape), unit,
+                       *static)
+    coriolis = _batched(_reduced_id, free, qr, qdr, zero, *static)
+    gravity = _batched(_reduced_id, padded, qr, zero, zero, *static)
+    return np.swapaxes(columns, -1, -2), coriolis, gravity
