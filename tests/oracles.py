@@ -364,15 +364,47 @@ def robot_lagrange_mvg(robot, q, qd):
     return mass, coriolis, gravity
 
 
+_frames = jax.jit(frame_transforms)
+
+
 def robot_frames(robot, q):
     """``T_0_i`` for i = 1..n_links from the oracle's 4x4 products, shape (n_links, 4, 4)."""
-    return frame_transforms(pad(robot), _pad_q(q))[: len(robot.kinds)]
+    return np.asarray(_frames(pad(robot), _pad_q(q)))[: len(robot.kinds)]
+
+
+@jax.jit
+def _point_jacobian(padded, q, frame, point):
+    def pose(x):
+        transform = frame_transforms(padded, x)[frame]
+        return transform[:3, :3] @ point + transform[:3, 3], transform[:3, :3]
+
+    linear, rotation_rate = jax.jacfwd(pose)(q)  # (3, n), (3, 3, n)
+    rotation = pose(q)[1]
+    angular = _vee(jnp.einsum("ijn,kj->nik", rotation_rate, rotation)).T
+    return jnp.concatenate([linear, angular])
+
+
+def point_jacobian(robot, q, frame, point):
+    """``d[p; w]/dqd`` of a point fixed in frame ``frame`` (1-based), by autodiff of the 4x4 FK.
+
+    Linear rows: the Jacobian of the point's base-frame position; angular rows:
+    ``vee(dR/dq_j R^T)``. Shape (6, n_dof).
+    """
+    jac = _point_jacobian(pad(robot), _pad_q(q), frame - 1, jnp.asarray(point, dtype=float))
+    return np.asarray(jac)[:, : robot.n_dof]
+
+
+@jax.jit
+def _energy(padded, q, qd):
+    def one(q, qd):
+        return kinetic_energy(padded, q, qd) + potential_energy(padded, q)
+
+    return jax.vmap(one)(q, qd)
 
 
 def robot_energy(robot, q, qd):
-    """Total mechanical energy ``T + U`` (J) from the oracle's own kinematics."""
-    padded = pad(robot)
-    return kinetic_energy(padded, _pad_q(q), _pad_q(qd)) + potential_energy(padded, _pad_q(q))
+    """Total mechanical energy ``T + U`` (J) from the oracle's own kinematics; ``q, qd`` (k, n)."""
+    return np.asarray(_energy(pad(robot), _pad_q(q), _pad_q(qd)))
 
 
 # --------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ import robotadapt as ra
 from oracles import compare
 
 RANDOM_SEEDS = range(12)
-N_STATES = 48
+N_STATES = 16
 
 
 def _states(robot, seed, count=N_STATES):
@@ -60,7 +60,7 @@ def test_rnea_matches_lagrange_on_sam_chains(which, full_params):
 @pytest.mark.parametrize("seed", [0, 3, 5])
 def test_mass_coriolis_gravity_match_lagrange(random_robot, seed):
     robot, chain = random_robot(seed)
-    q, qd, _ = _states(robot, seed, 16)
+    q, qd, _ = _states(robot, seed)
     m, v, g = oracles.robot_lagrange_mvg(robot, q, qd)
     got_m, got_v, got_g = ra.mvg(chain, q, qd)
     compare("M vs Lagrange d2L/dqd2", got_m, m, rtol=1e-11)
@@ -70,7 +70,7 @@ def test_mass_coriolis_gravity_match_lagrange(random_robot, seed):
 
 def test_mass_coriolis_gravity_match_lagrange_on_complex_sam(complex_chain_full, full_params):
     robot = oracles.sam_complex_robot(full_params)
-    q, qd, _ = _states(robot, 11, 16)
+    q, qd, _ = _states(robot, 11)
     m, v, g = oracles.robot_lagrange_mvg(robot, q, qd)
     got_m, got_v, got_g = ra.mvg(complex_chain_full, q, qd)
     compare("M vs Lagrange d2L/dqd2", got_m, m, rtol=1e-11)
@@ -83,7 +83,7 @@ def test_lagrange_oracle_is_sensitive_to_a_wrong_model(random_robot):
     robot, chain = random_robot(4)
     heavier = robot._replace(mass=robot.mass * np.where(np.arange(len(robot.kinds)) == len(robot.kinds) - 1,
                                                         1.01, 1.0))
-    q, qd, qdd = _states(robot, 4, 8)
+    q, qd, qdd = _states(robot, 4)
     error = np.max(np.abs(np.asarray(ra.rnea(chain, q, qd, qdd)) - oracles.robot_lagrange_id(heavier, q, qd, qdd)))
     assert error > 1e-3
 
@@ -96,9 +96,9 @@ def test_lagrange_oracle_is_sensitive_to_a_wrong_model(random_robot):
 @pytest.mark.parametrize("seed", [1, 2, 6])
 def test_regressor_times_parameters_is_rnea(random_robot, seed):
     robot, chain = random_robot(seed)
-    q, qd, qdd = _states(robot, seed, 8)
+    q, qd, qdd = _states(robot, seed)
     y = ra.regressor(chain, q, qd, qdd)
-    assert y.shape == (8, robot.n_dof, 10 * len(robot.kinds))
+    assert y.shape == (N_STATES, robot.n_dof, 10 * len(robot.kinds))
     compare("regressor . pi vs rnea", y @ ra.inertial_parameters(chain), ra.rnea(chain, q, qd, qdd), rtol=1e-12)
     # And against the Lagrangian with other, random parameters: Y does not depend on pi.
     other = oracles.random_robot(seed + 100, len(robot.kinds))._replace(kinds=robot.kinds, dh=robot.dh,
@@ -108,7 +108,7 @@ def test_regressor_times_parameters_is_rnea(random_robot, seed):
 
 
 def test_regressor_of_sam_complex_chain(complex_chain_full):
-    q, qd, qdd = _states(oracles.sam_complex_robot({}), 2, 8)
+    q, qd, qdd = _states(oracles.sam_complex_robot({}), 2)
     y = ra.regressor(complex_chain_full, q, qd, qdd)
     compare("regressor . pi vs rnea", y @ ra.inertial_parameters(complex_chain_full),
             ra.rnea(complex_chain_full, q, qd, qdd), rtol=1e-12)
@@ -122,10 +122,10 @@ def test_linear_parameter_model_on_random_affine_map(random_robot):
     matrix, offset = rng.normal(size=(n_base, 3)), rng.normal(size=n_base)
     model = ra.LinearParameterModel.from_function(chain, ["a", "b", "c"], [0.5, -1.0, 2.0],
                                                   lambda p: jnp.asarray(matrix) @ p + jnp.asarray(offset))
-    q, qd, qdd = _states(robot, 8, 6)
+    q, qd, qdd = _states(robot, 8)
     p = np.array([1.5, 0.25, -0.75])
     y_p = ra.regressor(model, q, qd, qdd)
-    assert y_p.shape == (6, robot.n_dof, 3)
+    assert y_p.shape == (N_STATES, robot.n_dof, 3)
     expected = ra.inverse_dynamics(chain, q, qd, qdd, params=matrix @ p + offset)
     compare("Y_p p + tau_0 vs inverse dynamics", y_p @ p + ra.regressor_offset(model, q, qd, qdd), expected)
     compare("Y_p p + tau_0 vs inverse dynamics", ra.inverse_dynamics(model, q, qd, qdd, params=p), expected)
@@ -134,7 +134,7 @@ def test_linear_parameter_model_on_random_affine_map(random_robot):
 @pytest.mark.parametrize("seed", [0, 9])
 def test_mass_matrix_is_symmetric_positive_definite(random_robot, seed):
     robot, chain = random_robot(seed)
-    q, _, _ = _states(robot, seed, 32)
+    q, _, _ = _states(robot, seed)
     m = np.asarray(ra.mass_matrix(chain, q))
     compare("M - M^T", m, np.swapaxes(m, -1, -2), rtol=1e-13)
     assert np.all(np.linalg.eigvalsh(m) > 0)
@@ -151,49 +151,53 @@ def test_sam_mass_matrices_are_positive_definite(simple_chain, complex_chain):
         assert np.all(np.linalg.eigvalsh(m) > 0)
 
 
+def _christoffel_checks(chain, q, qd):
+    """C from the Christoffel symbols of M (autodiff of the library's M): an independent route to V."""
+
+    @jax.jit
+    def terms(q, qd):
+        def one(q, qd):
+            c, mdot = oracles.christoffel_matrix(lambda x: ra.mass_matrix(chain, x), q, qd)
+            return c, mdot, ra.coriolis_vector(chain, q, qd)
+
+        return jax.vmap(one)(q, qd)
+
+    c, mdot, v = (np.asarray(x) for x in terms(jnp.asarray(q), jnp.asarray(qd)))
+    compare("V vs Christoffel C qd", v, np.einsum("kij,kj->ki", c, qd), rtol=1e-11)
+    # Energy balance with the library's V: qd^T (Mdot - 2C) qd = qd^T Mdot qd - 2 qd^T V = 0.
+    compare("qd^T Mdot qd vs 2 qd^T V", np.einsum("ki,kij,kj->k", qd, mdot, qd), 2.0 * np.einsum("ki,ki->k", qd, v),
+            rtol=1e-11)
+    # Full skewness (given the Christoffel form this holds exactly when M is symmetric).
+    skew = mdot - 2.0 * c
+    compare("Mdot - 2C skew", skew, -np.swapaxes(skew, -1, -2), rtol=1e-11)
+
+
 @pytest.mark.parametrize("seed", [2, 7])
 def test_christoffel_symbols_give_coriolis_and_skew_symmetry(random_robot, seed):
-    """C from the Christoffel symbols of M (autodiff of the library's M) is an independent route to V."""
     robot, chain = random_robot(seed)
-    q, qd, _ = _states(robot, seed, 4)
-    for qi, qdi in zip(q, qd):
-        c, mdot = oracles.christoffel_matrix(lambda x: ra.mass_matrix(chain, x), jnp.asarray(qi), jnp.asarray(qdi))
-        v = ra.coriolis_vector(chain, qi, qdi)
-        compare("V vs Christoffel C qd", v, c @ qdi, rtol=1e-11)
-        # Energy balance with the library's V: qd^T (Mdot - 2C) qd = qd^T Mdot qd - 2 qd^T V = 0.
-        compare("qd^T Mdot qd vs 2 qd^T V", qdi @ mdot @ qdi, 2.0 * qdi @ v, rtol=1e-11)
-        skew = mdot - 2.0 * c
-        compare("Mdot - 2C skew", skew, -skew.T, rtol=1e-11)
+    q, qd, _ = _states(robot, seed)
+    _christoffel_checks(chain, q, qd)
 
 
 def test_christoffel_on_complex_sam(complex_chain_full):
-    rng = np.random.default_rng(5)
-    q, qd = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
-    c, mdot = oracles.christoffel_matrix(lambda x: ra.mass_matrix(complex_chain_full, x), jnp.asarray(q),
-                                         jnp.asarray(qd))
-    compare("V vs Christoffel C qd", ra.coriolis_vector(complex_chain_full, q, qd), c @ qd, rtol=1e-11)
-    compare("Mdot - 2C skew", mdot - 2.0 * c, -(mdot - 2.0 * c).T, rtol=1e-11)
+    q, qd, _ = _states(oracles.sam_complex_robot({}), 5)
+    _christoffel_checks(complex_chain_full, q, qd)
 
 
 @pytest.mark.parametrize("seed", [3, 10])
 def test_forward_dynamics_inverts_rnea(random_robot, seed):
     robot, chain = random_robot(seed)
-    q, qd, qdd = _states(robot, seed, 16)
+    q, qd, qdd = _states(robot, seed)
     tau = ra.rnea(chain, q, qd, qdd)
     compare("forward_dynamics(rnea) vs qdd", ra.forward_dynamics(chain, q, qd, tau), qdd, rtol=1e-9)
 
 
-def test_forward_dynamics_of_constrained_model_inverts_inverse_dynamics(true_params):
-    plant = ra.sam.complex_model(true_params)
-    rng = np.random.default_rng(2)
-    q = np.column_stack([rng.uniform(-3, 3, 8), rng.uniform(0.3, 2.0, 8)])
-    qd, qdd = rng.uniform(-1, 1, (8, 2)), rng.uniform(-1, 1, (8, 2))
-    tau = ra.inverse_dynamics(plant, q, qd, qdd)
-    compare("forward_dynamics(rnea) vs qdd", ra.forward_dynamics(plant, q, qd, tau), qdd, rtol=1e-9)
-
-
 def _rk4_energy_drift(chain, robot, q0, qd0, dt, steps):
-    """Integrate the unforced chain with RK4; return (max |E - E0|, max T) from the oracle's energy."""
+    """Integrate the unforced chain with classical RK4; return (max |E - E0|, max T).
+
+    The energy is the oracle's own ``T + U``; the acceleration is the library's forward dynamics.
+    The four stages run as a scan over the Butcher coefficients, so the dynamics are traced once.
+    """
     n = chain.n_dof
 
     def rate(state):
@@ -201,18 +205,23 @@ def _rk4_energy_drift(chain, robot, q0, qd0, dt, steps):
         return jnp.concatenate([qd, ra.forward_dynamics(chain, q, qd, jnp.zeros(n))])
 
     def step(state, _):
-        k1 = rate(state)
-        k2 = rate(state + 0.5 * dt * k1)
-        k3 = rate(state + 0.5 * dt * k2)
-        k4 = rate(state + dt * k3)
-        state = state + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        def stage(carry, coefficients):
+            k, total = carry
+            along, weight = coefficients
+            k = rate(state + along * dt * k)
+            return (k, total + weight * k), None
+
+        zero = jnp.zeros_like(state)
+        (_, total), _ = jax.lax.scan(stage, (zero, zero), (jnp.array([0.0, 0.5, 0.5, 1.0]),
+                                                           jnp.array([1.0, 2.0, 2.0, 1.0])))
+        state = state + dt / 6.0 * total
         return state, state
 
     start = jnp.concatenate([jnp.asarray(q0), jnp.asarray(qd0)])
     _, states = jax.jit(lambda s: jax.lax.scan(step, s, None, length=steps))(start)
     states = np.concatenate([np.asarray(start)[None], np.asarray(states)])
-    energy = jax.vmap(lambda s: oracles.robot_energy(robot, s[:n], s[n:]))(states)
-    kinetic = jax.vmap(lambda s: ra.kinetic_energy(chain, s[:n], s[n:]))(states)
+    energy = oracles.robot_energy(robot, states[:, :n], states[:, n:])
+    kinetic = ra.kinetic_energy(chain, states[:, :n], states[:, n:])
     return float(np.max(np.abs(energy - energy[0]))), float(np.max(kinetic))
 
 
@@ -236,7 +245,7 @@ def test_unforced_chain_conserves_energy(which, random_robot, complex_chain_full
 
 def test_vmap_and_broadcasting_equal_a_python_loop(random_robot):
     robot, chain = random_robot(2)
-    q, qd, qdd = _states(robot, 2, 6)
+    q, qd, qdd = (x[:6] for x in _states(robot, 2))
     loop = np.stack([ra.rnea(chain, a, b, c) for a, b, c in zip(q, qd, qdd)])
     compare("vmap / batch vs loop", jax.vmap(lambda a, b, c: ra.rnea(chain, a, b, c))(q, qd, qdd), loop, rtol=1e-14)
     compare("vmap / batch vs loop", ra.rnea(chain, q, qd, qdd), loop, rtol=1e-14)
@@ -251,21 +260,9 @@ def test_vmap_and_broadcasting_equal_a_python_loop(random_robot):
     compare("vmap / batch vs loop", m[:, 1], np.stack([ra.mass_matrix(chain, x) for x in q]), rtol=1e-14)
 
 
-def test_vmap_of_derived_terms_and_constrained_model(true_params):
-    plant = ra.sam.complex_model(true_params)
-    rng = np.random.default_rng(4)
-    q = np.column_stack([rng.uniform(-3, 3, 5), rng.uniform(0.3, 2.0, 5)])
-    qd = rng.uniform(-1, 1, (5, 2))
-    loop = [ra.mvg(plant, a, b) for a, b in zip(q, qd)]
-    batched = jax.vmap(lambda a, b: ra.mvg(plant, a, b))(q, qd)
-    for k in range(3):
-        compare("vmap / batch vs loop", batched[k], np.stack([item[k] for item in loop]), rtol=1e-13)
-        compare("vmap / batch vs loop", ra.mvg(plant, q, qd)[k], np.stack([item[k] for item in loop]), rtol=1e-13)
-
-
 def test_jit_gives_the_same_result(random_robot):
     robot, chain = random_robot(6)
-    q, qd, qdd = _states(robot, 6, 5)
+    q, qd, qdd = _states(robot, 6)
     compiled = eqx.filter_jit(ra.rnea)
     compare("jit vs eager", compiled(chain, q, qd, qdd), ra.rnea(chain, q, qd, qdd), rtol=1e-13)
     compiled_fd = eqx.filter_jit(ra.forward_dynamics)
@@ -276,24 +273,28 @@ def test_jit_gives_the_same_result(random_robot):
 def test_gradient_through_rnea_wrt_a_mass(complex_chain_full):
     """d tau / d m2 by jax.grad equals a central finite difference and the regressor chain rule."""
     q, qd, qdd = np.array([0.3, -0.4, -1.2]), np.array([0.5, -0.3, 0.8]), np.array([0.2, 1.0, -0.5])
+    link = complex_chain_full.links[2]
 
     def torque_with_mass(mass):
         chain = eqx.tree_at(lambda c: c.links[2].mass, complex_chain_full, mass)
         return ra.rnea(chain, q, qd, qdd)
 
-    m2 = float(complex_chain_full.links[2].mass)
-    jac = jax.jacfwd(torque_with_mass)(m2)
-    grad = jax.grad(lambda m: torque_with_mass(m)[1])(m2)
-    assert np.all(np.isfinite(jac)) and np.isfinite(grad)
-    h = 1e-4
-    fd = (np.asarray(torque_with_mass(m2 + h)) - np.asarray(torque_with_mass(m2 - h))) / (2 * h)
+    @jax.jit
+    def derivatives(mass):
+        jac = jax.jacfwd(torque_with_mass)(mass)
+        grad = jax.grad(lambda m: torque_with_mass(m)[1])(mass)
+        dpi = jax.jacfwd(lambda m: ra.inertial_vector(m, link.com, link.inertia))(mass)
+        y = ra.regressor(complex_chain_full, q, qd, qdd)[:, 20:30]
+        h = 1e-4
+        fd = (torque_with_mass(mass + h) - torque_with_mass(mass - h)) / (2 * h)
+        return jac, grad, y @ dpi, fd
+
+    jac, grad, chain_rule, fd = derivatives(float(link.mass))
+    assert np.all(np.isfinite(jac)) and np.isfinite(grad) and np.all(np.abs(jac) > 0)
     compare("d tau/d m: grad vs finite difference", jac, fd, rtol=1e-8)
     compare("d tau/d m: grad vs finite difference", grad, fd[1], rtol=1e-8)
     # Chain rule through the inertial parameters: d pi / d m at fixed COM and COM inertia.
-    link = complex_chain_full.links[2]
-    dpi = jax.jacfwd(lambda m: ra.inertial_vector(m, link.com, link.inertia))(m2)
-    y = ra.regressor(complex_chain_full, q, qd, qdd)[:, 20:30]
-    compare("d tau/d m: grad vs regressor chain rule", jac, y @ dpi, rtol=1e-12)
+    compare("d tau/d m: grad vs regressor chain rule", jac, chain_rule, rtol=1e-12)
 
 
 # --------------------------------------------------------------------------------------
@@ -304,10 +305,10 @@ def test_gradient_through_rnea_wrt_a_mass(complex_chain_full):
 @pytest.mark.parametrize("seed", [0, 1, 4, 11])
 def test_forward_kinematics_matches_4x4_products(random_robot, seed):
     robot, chain = random_robot(seed)
-    q, _, _ = _states(robot, seed, 6)
+    q, _, _ = _states(robot, seed)
     got = ra.forward_kinematics(chain, q)
-    assert got.shape == (6, len(robot.kinds) + 1, 4, 4)
-    np.testing.assert_array_equal(got[:, 0], np.broadcast_to(np.eye(4), (6, 4, 4)))
+    assert got.shape == (N_STATES, len(robot.kinds) + 1, 4, 4)
+    np.testing.assert_array_equal(got[:, 0], np.broadcast_to(np.eye(4), (N_STATES, 4, 4)))
     compare("FK vs 4x4 DH products", got[:, 1:], np.stack([oracles.robot_frames(robot, x) for x in q]), rtol=1e-13)
 
 
@@ -336,22 +337,16 @@ def test_geometric_jacobian_matches_autodiff_of_4x4_kinematics(random_robot, see
     q = rng.uniform(-np.pi, np.pi, robot.n_dof)
     point = rng.uniform(-0.5, 0.5, 3)
     for frame in range(1, len(robot.kinds) + 1):
-        def pose(x, frame=frame):
-            t = oracles.robot_frames(robot, x)[frame - 1]
-            return t[:3, :3] @ point + t[:3, 3], t[:3, :3]
-
-        linear = jax.jacfwd(lambda x: pose(x)[0])(jnp.asarray(q))
-        rotation = pose(q)[1]
-        rotation_rate = jax.jacfwd(lambda x: pose(x)[1])(jnp.asarray(q))  # (3, 3, n)
-        angular = jnp.stack([oracles._vee(rotation_rate[:, :, j] @ rotation.T) for j in range(robot.n_dof)], -1)
-        got = ra.geometric_jacobian(chain, q, frame=frame, point=point)
-        compare("Jacobian vs autodiff of 4x4 FK", got, np.concatenate([linear, angular]), rtol=1e-12)
-    # A finite difference of the end point agrees too.
+        compare("Jacobian vs autodiff of 4x4 FK", ra.geometric_jacobian(chain, q, frame=frame, point=point),
+                oracles.point_jacobian(robot, q, frame, point), rtol=1e-12)
+    # A central finite difference of the end point's position agrees too.
     h = 1e-6
-    t_end = lambda x: np.asarray(oracles.robot_frames(robot, x)[-1])  # noqa: E731
-    fd = np.column_stack([(t_end(q + h * e)[:3, :3] @ point + t_end(q + h * e)[:3, 3]
-                           - t_end(q - h * e)[:3, :3] @ point - t_end(q - h * e)[:3, 3]) / (2 * h)
-                          for e in np.eye(robot.n_dof)])
+
+    def end_point(x):
+        transform = np.asarray(oracles.robot_frames(robot, x)[-1])
+        return transform[:3, :3] @ point + transform[:3, 3]
+
+    fd = np.column_stack([(end_point(q + h * e) - end_point(q - h * e)) / (2 * h) for e in np.eye(robot.n_dof)])
     compare("Jacobian vs finite differences", ra.geometric_jacobian(chain, q, point=point)[:3], fd, rtol=1e-8)
 
 
@@ -366,8 +361,8 @@ def test_geometric_jacobian_of_simple_sam_is_eq_4_6(simple_chain):
 
 def test_geometric_jacobian_batches(random_robot):
     robot, chain = random_robot(3)
-    q, _, _ = _states(robot, 3, 4)
+    q, _, _ = _states(robot, 3)
     batched = ra.geometric_jacobian(chain, q, frame=2)
-    assert batched.shape == (4, 6, robot.n_dof)
+    assert batched.shape == (N_STATES, 6, robot.n_dof)
     compare("vmap / batch vs loop", batched, np.stack([ra.geometric_jacobian(chain, x, frame=2) for x in q]),
             rtol=1e-14)

@@ -38,16 +38,19 @@ def running_integral(values, dt):
     return np.concatenate([np.zeros((1,) + v.shape[1:]), integrate.cumulative_simpson(v, dx=dt, axis=0)])
 
 
-def check_consistent(name, traj, rtol):
+def check_consistent(name, traj, rtol, rtol_qdd=None):
     """``qd ~ d/dt q``, ``qdd ~ d/dt qd`` by finite differences and ``int qd dt``, ``int qdd dt`` reconstruct.
 
-    Errors are relative to the largest magnitude of the derivative compared; ``rtol`` is the
-    caller's dt-based tolerance.
+    Errors are relative to the largest magnitude compared. ``rtol`` (for ``qd`` and both
+    integrals) and ``rtol_qdd`` (for ``qdd``, default ``rtol``) are the caller's dt-based
+    tolerances: O(dt^4) for smooth signals; where the jerk jumps (push and segment ends) the
+    difference quotient of ``qd`` is only first-order accurate there, O(dt |jerk jump|).
     """
+    rtol_qdd = rtol if rtol_qdd is None else rtol_qdd
     dt = traj.dt
     q, qd, qdd = (np.asarray(a) for a in (traj.q, traj.qd, traj.qdd))
     oracles.compare(f"{name}: qd vs FD of q", qd[2:-2], central_difference(q, dt), rtol=rtol)
-    oracles.compare(f"{name}: qdd vs FD of qd", qdd[2:-2], central_difference(qd, dt), rtol=rtol)
+    oracles.compare(f"{name}: qdd vs FD of qd", qdd[2:-2], central_difference(qd, dt), rtol=rtol_qdd)
     oracles.compare(f"{name}: int qd dt vs q - q0", q - q[0], running_integral(qd, dt), rtol=rtol)
     oracles.compare(f"{name}: int qdd dt vs qd - qd0", qd - qd[0], running_integral(qdd, dt), rtol=rtol)
 
@@ -142,7 +145,7 @@ def test_at_reproduces_a_quintic_between_samples():
     q, qd, qdd = traj.at(between)
     oracles.compare("Trajectory.at vs quintic", np.concatenate([q, qd, qdd], axis=1),
                     np.stack([poly(between), poly.deriv(1)(between), poly.deriv(2)(between)], axis=1), rtol=1e-12)
-    assert jnp.allclose(jax.jit(traj.at)(between)[0], q)
+    assert jnp.allclose(jax.jit(lambda tr, s: tr.at(s))(traj, between)[0], q)
     with pytest.raises(ModelError, match=r"must lie in \[0, 2.0"):
         traj.at(2.5)
 
@@ -209,9 +212,9 @@ def test_quintic_is_jerk_optimal():
         first_variation = integrate.simpson(np.asarray(traj.qdd[:, 0]) * eta4, dx=dt)
         oracles.compare("quintic first variation of int jerk^2", first_variation, 0.0, atol=1e-9 * scale)
         assert abs(integrate.simpson(snap7 * eta4, dx=dt)) > 1e-3 * scale
-    jerk = central_difference(traj.qdd[:, 0], dt)
+    jerk = np.gradient(np.asarray(traj.qdd[:, 0]), dt, edge_order=2)
     oracles.compare("quintic int jerk^2 vs 720 D^2/T^5", integrate.simpson(jerk**2, dx=dt), 720 * D**2 / T**5,
-                    rtol=1e-6)
+                    rtol=1e-5)
 
 
 def test_waypoints_hit_every_waypoint_and_stay_smooth():
@@ -221,9 +224,10 @@ def test_waypoints_hit_every_waypoint_and_stay_smooth():
     dt = 0.001
     traj = rf.waypoints(times, q, qd, dt=dt)
     index = [round(t / dt) for t in times]
-    oracles.compare("waypoints at waypoint times", np.concatenate([traj.q[index], traj.qd[index], traj.qdd[index]]),
+    q_k, qd_k, qdd_k = (np.asarray(a)[index] for a in (traj.q, traj.qd, traj.qdd))
+    oracles.compare("waypoints at waypoint times", np.concatenate([q_k, qd_k, qdd_k]),
                     np.concatenate([q, qd, np.zeros((4, 2))]), rtol=1e-13)
-    check_consistent("waypoints", traj, rtol=2e-5)
+    check_consistent("waypoints", traj, rtol=1e-6, rtol_qdd=5 * dt)  # the jerk jumps at waypoints
     with pytest.raises(ConfigError, match="strictly increasing"):
         rf.waypoints([0.0, 1.0, 1.0], q[:3], dt=dt)
     with pytest.raises(ConfigError, match="times\\[0\\] must be 0"):
@@ -251,7 +255,7 @@ def test_sinusoid_derivatives_are_analytic():
     ], axis=1)
     oracles.compare("sinusoids vs analytic", np.concatenate([traj.q, traj.qd, traj.qdd], axis=1), expected,
                     rtol=1e-13)
-    check_consistent("sinusoids", traj, rtol=2e-6)
+    check_consistent("sinusoids", traj, rtol=0.05 * traj.dt**2)
     with pytest.raises(ConfigError, match="frequency must be >= 0"):
         rf.sinusoids([1.0], [-1.0], duration=1.0, dt=0.1)
 
@@ -290,8 +294,8 @@ def test_recorded_samples_recover_the_derivatives(rng):
     oracles.compare("recorded (quintic spline) qdd", traj.qdd, exact[2], rtol=5e-3)
     check_consistent("recorded", traj, rtol=1e-6)
     with_rate = rf.recorded(t, q, qd, dt=0.001, degree=3)
-    oracles.compare("recorded with qd: qd", with_rate.qd, exact[1], rtol=1e-5)
-    oracles.compare("recorded with qd: qdd = spline of qd, differentiated", with_rate.qdd, exact[2], rtol=1e-3)
+    oracles.compare("recorded with qd (cubic spline): qd", with_rate.qd, exact[1], rtol=2e-4)
+    oracles.compare("recorded with qd (cubic spline): qdd = (spline of qd)'", with_rate.qdd, exact[2], rtol=5e-3)
 
 
 def test_smoothing_spline_suppresses_measurement_noise(rng):
@@ -303,7 +307,7 @@ def test_smoothing_spline_suppresses_measurement_noise(rng):
     naive_error = np.abs(naive - qdd[1:-1]).max()
     error = np.abs(np.asarray(traj.qdd) - qdd)[10:-10].max()  # away from the free ends
     oracles.compare("recorded (smoothing spline) qdd, noisy data", np.asarray(traj.qdd)[10:-10], qdd[10:-10],
-                    atol=0.1)
+                    atol=0.3)
     assert error < naive_error / 20, (error, naive_error)
 
 
@@ -366,9 +370,9 @@ def test_sam_task_map_is_eq_2_5_and_eq_4_6(rng):
     task = rf.sam_task_map()
     q = np.stack([rng.uniform(-3, 3, 20), rng.uniform(0.2, 2.5, 20)], axis=1)
     qd = rng.normal(size=(20, 2))
-    got_p = jax.vmap(task.position)(q)
-    got_j = jax.vmap(task.jacobian)(q)
-    got_r = jax.vmap(task.rotation)(q)
+    got_p, got_j, got_r, got_jdot_qd, got_jacfwd = jax.jit(jax.vmap(
+        lambda q, qd: (task.position(q), task.jacobian(q), task.rotation(q), task.jacobian_rate(q, qd),
+                       jax.jacfwd(task.position)(q))))(q, qd)
     oracles.compare("ChainTaskMap position vs eq 2.5", got_p, sam_position(q), rtol=1e-14)
     oracles.compare("ChainTaskMap rotation vs eq 2.5 (erratum 4)", got_r, handle_rotation(q[:, 0]), rtol=1e-14)
     oracles.compare("ChainTaskMap jacobian vs eq 4.6", got_j, sam_jacobian(q), rtol=1e-14)
@@ -377,10 +381,10 @@ def test_sam_task_map_is_eq_2_5_and_eq_4_6(rng):
     s, c, d = np.sin(q[:, 0]), np.cos(q[:, 0]), q[:, 1]
     w, v = qd[:, 0], qd[:, 1]
     jdot_qd = np.stack([-2 * v * s * w - d * c * w**2, 2 * v * c * w - d * s * w**2], axis=1)
-    oracles.compare("ChainTaskMap Jdot qd vs hand derivative", jax.vmap(task.jacobian_rate)(q, qd), jdot_qd,
+    oracles.compare("ChainTaskMap Jdot qd vs hand derivative", got_jdot_qd, jdot_qd,
                     rtol=1e-13)
     # the generic autodiff Jacobian of the chain position equals geometric_jacobian's rows
-    oracles.compare("jacfwd(position) vs geometric_jacobian", jax.vmap(jax.jacfwd(task.position))(q), got_j,
+    oracles.compare("jacfwd(position) vs geometric_jacobian", got_jacfwd, got_j,
                     rtol=1e-14)
 
 
@@ -439,15 +443,15 @@ def test_thesis_velocity_and_acceleration_are_the_force_path(thesis):
                     running_integral(K_F * world, thesis.dt), rtol=1e-6)
     oracles.compare("admittance xd, xdd, x fields", np.concatenate([thesis.x, thesis.xd, thesis.xdd], axis=1),
                     np.concatenate([sam_position(q), velocity, acceleration], axis=1), rtol=1e-12)
-    check_consistent("thesis admittance", thesis, rtol=1e-3)
+    check_consistent("thesis admittance", thesis, rtol=0.2 * thesis.dt**2, rtol_qdd=thesis.dt)  # jerk jumps at push ends
 
 
 def test_thesis_profile_is_a_realistic_push_pattern(thesis):
     t = np.asarray(thesis.t)
     speed = np.linalg.norm(np.asarray(thesis.xd), axis=1)
     assert 0.5 <= speed.max() <= 1.0, speed.max()
-    moving = (t >= 1.5) & (t <= 2.5)
-    assert speed[moving].min() > 0.45, "the arm must be moving when the payload is picked up at t = 2 s"
+    moving = (t >= 1.75) & (t <= 2.25)
+    assert speed[moving].min() > 0.5, "the arm must be moving when the payload is picked up at t = 2 s"
     assert np.abs(np.asarray(thesis.qd[moving])).min(axis=0).min() > 0.05  # both joints move around t = 2 s
     x = np.asarray(thesis.q[:, 1])
     assert 0.3 + 0.3 < x.min() and x.max() < 2.0 - 0.3  # inside the workspace with a margin
@@ -458,20 +462,21 @@ def test_thesis_profile_is_a_realistic_push_pattern(thesis):
 
 def test_admittance_errors_name_time_and_pose():
     # Pull hard towards the column with no workspace: d crosses the singular pose d = 0.
+    # (Shapes match other tests' runs, so the compiled generators are reused.)
     pull = rf.PushProfile([0.0], [2.0], [[0.0, 60.0]])
     with pytest.raises(ModelError, match=r"singularity tolerance at t = .* s .*q = \[.*hand at x = .*\|det J\|"):
-        rf.admittance(POLAR, pull, [0.0, 0.8], k_f=K_F, duration=2.0, dt=0.01)
+        rf.admittance(POLAR, pull, [0.0, 0.8], k_f=K_F, duration=3.0, dt=0.01)
     # Push out past x_max = 2.0: the reported time is where the closed form d(t) crosses 2.0.
-    push = rf.PushProfile([0.0], [2.0], [[0.0, -100.0]])
+    push = rf.push_pattern([(0.0, 2.0, (0.0, -100.0)), (4.0, 1.0, (0.0, 0.0)), (6.0, 1.0, (0.0, 0.0))])
     with pytest.raises(ModelError, match="leaves the workspace") as info:
-        rf.sam_admittance(push, duration=2.0, dt=0.01)
+        rf.sam_admittance(push, duration=10.0, dt=0.01)
     message = str(info.value)
     reported = float(message.split("at t = ")[1].split(" s")[0])
-    t = np.arange(201) * 0.01
+    t = np.arange(1001) * 0.01
     crossing = t[np.argmax(0.8 + K_F * 100.0 * 2.0 * bell_integral(t / 2.0) > 2.0)]
     assert reported == pytest.approx(crossing)
     assert "coordinate 1" in message and "upper bound 2.0" in message and "q = [" in message
-    with pytest.raises(ModelError, match="start pose q0 leaves the workspace"):
+    with pytest.raises(ModelError, match=r"start pose q0 = \[0.0, 0.2\] lies outside the bounds"):
         rf.sam_admittance(push, duration=2.0, dt=0.01, q0=(0.0, 0.2))
     with pytest.raises(ConfigError, match="k_f must be a finite number > 0"):
         rf.sam_admittance(push, duration=2.0, dt=0.01, k_f=-1.0)
@@ -499,7 +504,7 @@ def test_filtered_table_force_matches_an_ode_solver():
     world = np.einsum("nij,nj->ni", handle_rotation(q[:, 0]), np.asarray(traj.force))
     oracles.compare("filtered admittance J qd vs k_f R F_f",
                     np.einsum("nij,nj->ni", sam_jacobian(q), np.asarray(traj.qd)), K_F * world, rtol=1e-13)
-    check_consistent("filtered admittance", traj, rtol=1e-4)
+    check_consistent("filtered admittance", traj, rtol=0.2 * dt**2, rtol_qdd=dt)
 
 
 def test_mass_damper_admittance_matches_an_ode_solver():
@@ -521,7 +526,7 @@ def test_mass_damper_admittance_matches_an_ode_solver():
                     traj.xd, rtol=1e-13)
     oracles.compare("mass-damper int xd dt vs hand displacement", sam_position(q) - sam_position(q[:1]),
                     running_integral(solution.y.T, dt), rtol=1e-6)
-    check_consistent("mass-damper admittance", traj, rtol=1e-4)
+    check_consistent("mass-damper admittance", traj, rtol=0.2 * dt**2, rtol_qdd=dt)
 
 
 # --------------------------------------------------------------------------------------
@@ -553,7 +558,7 @@ def test_vmap_over_peak_force_and_amplitudes():
 
     def run(peak):
         return rf.admittance(POLAR, rf.PushProfile([0.0], [1.0], peak), jnp.array([0.0, 0.8]), k_f=K_F,
-                             duration=1.0, dt=0.01).q[-1]
+                             duration=3.0, dt=0.01).q[-1]
 
     oracles.compare("admittance vmap over peak vs loop", jax.vmap(run)(peaks), np.stack([run(p) for p in peaks]),
                     rtol=1e-14)

@@ -263,9 +263,9 @@ def test_3r_identities_christoffel_and_potential():
         assert is_zero(e.G[i] - sp.diff(potential, q[i])), i
 
 
-def test_simplify_does_not_change_the_equations():
+def test_simplify_does_not_change_the_equations(complex_equations):
     raw = symbolic.sam_complex_equations(simplify=False)
-    tidy = symbolic.sam_complex_equations(simplify=True)
+    tidy = complex_equations
     for a, b in zip([*raw.M, *raw.V, *raw.G], [*tidy.M, *tidy.V, *tidy.G]):
         assert is_zero(a - b)
     assert all(is_zero(v) for v in raw.M - raw.M.T)  # symmetric before any mirroring

@@ -7,7 +7,16 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from . import sam  # noqa: E402
+from . import control, sam, sim  # noqa: E402
+from .control import (  # noqa: E402
+    AdaptationLaw,
+    ComputedTorque,
+    CraigAdaptive,
+    PDController,
+    SlotineLi,
+    SpongOrtegaAdaptive,
+    design_pd_gains,
+)
 from .dynamics import (  # noqa: E402
     bias_vector,
     coriolis_vector,
@@ -25,6 +34,8 @@ from .dynamics import (  # noqa: E402
     solve_spd,
 )
 from .errors import ConfigError, ModelError, RobotadaptError, SimulationError  # noqa: E402
+from .model.augmented import AugmentedModel, BasisTerm  # noqa: E402
+from .sim import MeasurementNoise, ParameterSchedule, SimulationResult, payload_schedule, simulate  # noqa: E402
 from .model import (  # noqa: E402
     AbstractConstraint,
     AbstractModel,
@@ -40,6 +51,9 @@ from .model import (  # noqa: E402
 __version__ = "0.1.0"
 
 __all__ = [
+    "AdaptationLaw", "AugmentedModel", "BasisTerm", "ComputedTorque", "CraigAdaptive",
+    "MeasurementNoise", "PDController", "ParameterSchedule", "SimulationResult", "SlotineLi",
+    "SpongOrtegaAdaptive", "control", "design_pd_gains", "payload_schedule", "sim", "simulate",
     "AbstractConstraint", "AbstractModel", "Chain", "ConfigError", "ConstrainedModel", "Link",
     "LinearParameterModel", "ModelError", "RobotadaptError", "SimulationError", "bias_vector",
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",

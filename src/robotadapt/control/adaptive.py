@@ -16,6 +16,7 @@ from ..dynamics.terms import bias_vector, mass_matrix, regressor
 from ..errors import ModelError
 from ..model.base import AbstractModel
 from .adaptation import AdaptationLaw
+from .gains import require_spr
 from .base import AbstractController, as_gain_vector, tracking_errors
 from ._common import check_regressor_signals, commanded_acceleration, regressor_motion, solve_columns
 
@@ -57,6 +58,8 @@ def _init_adaptive(self, model, kp, kv, psi, law, initial_estimate, regressor_si
     self.kp = as_gain_vector(kp, n, "kp")
     self.kv = as_gain_vector(kv, n, "kv")
     self.psi = as_gain_vector(psi, n, "psi")
+    if not any(isinstance(x, jax.core.Tracer) for x in (self.kp, self.kv, self.psi)):
+        require_spr(self.kp, self.kv, self.psi, joint_names=model.coordinate_names)
     if law.n_params != k:
         raise ModelError(f"the adaptation law has {law.n_params} gains but the model has {k} parameters "
                          f"{model.parameter_names}")

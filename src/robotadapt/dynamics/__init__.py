@@ -1,6 +1,6 @@
 """Rigid-body algorithms: kinematics, recursive Newton-Euler and the terms derived from it."""
 
-from .kinematics import forward_kinematics, geometric_jacobian
+from .kinematics import end_effector_position, forward_kinematics, geometric_jacobian
 from .linalg import solve_spd
 from .rnea import rnea
 from .terms import (
@@ -17,7 +17,10 @@ from .terms import (
 )
 
 __all__ = [
-    "bias_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics", "geometric_jacobian",
+    "bias_vector", "coriolis_vector", "end_effector_position", "forward_dynamics", "forward_kinematics", "geometric_jacobian",
     "gravity_vector", "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor",
     "regressor_offset", "rnea", "solve_spd",
 ]
+from .terms import coriolis_matrix_product, passivity_forces  # noqa: E402
+
+__all__ += ["coriolis_matrix_product", "passivity_forces"]

@@ -101,3 +101,39 @@ def geometric_jacobian(chain, q, frame: int = -1, point=(0.0, 0.0, 0.0)):
         else:
             columns.append(jnp.concatenate([axis, jnp.zeros_like(axis)], axis=-1))
     return jnp.stack(columns, axis=-1)
+
+
+def end_effector_position(model, q):
+    """Base-frame position of the last frame's origin of any chain-based model (m).
+
+    Works for a :class:`~robotadapt.Chain` and for models built on one: a constrained model
+    maps its reduced coordinates to the chain's first, wrappers (linear-in-parameters,
+    augmented) defer to their base.
+
+    Parameters
+    ----------
+    model : AbstractModel
+    q : array_like, shape (..., n_dof)
+
+    Returns
+    -------
+    jax.Array, shape (..., 3)
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> p = end_effector_position(ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE), [0.0, 1.2])
+    >>> [round(float(v), 6) for v in p]   # (x cos theta1, x sin theta1, -Z)
+    [1.2, 0.0, -1.372]
+    """
+    from ..model.chain import Chain
+    from ..model.constrained import ConstrainedModel
+
+    if isinstance(model, Chain):
+        return forward_kinematics(model, q)[..., -1, :3, 3]
+    if isinstance(model, ConstrainedModel):
+        q = as_coordinates(q, model.n_dof, "q")
+        return end_effector_position(model.base, model.constraint.full_coordinates(q))
+    if hasattr(model, "base"):
+        return end_effector_position(model.base, q)
+    raise ModelError(f"{type(model).__name__} is not built on a Chain, so it has no end effector")

@@ -114,7 +114,7 @@ def _admittance_core(task_map, force, q0, k_f, bandwidth, mass, n_samples, dt, s
             acceleration = k_f * (task_map.rotation_rate(q, qd) @ handle_force
                                   + task_map.rotation(q) @ handle_force_rate)
         qdd = jnp.linalg.solve(jacobian, acceleration - task_map.jacobian_rate(q, qd))
-        return q, qd, qdd, task_map.position(q), velocity, acceleration, handle_force
+        return q, qd, qdd, task_map.position(q), velocity, acceleration, handle_force, jnp.linalg.det(jacobian)
 
     force0 = force(jnp.zeros(()))
     state0 = _State(q=q0, force=force0 if filtered else None,
@@ -149,24 +149,26 @@ def _path_measures(task_map, q):
     return jax.vmap(lambda c: (jnp.linalg.det(task_map.jacobian(c)), task_map.position(c)))(q)
 
 
-def _violations(task_map, t, q, rates, q_min, q_max, tolerance):
-    """First sample that breaks the path conditions, as ``(index, message)``, or ``None``."""
-    q = np.asarray(q)
-    finite = np.all([np.isfinite(np.asarray(r)).all(axis=-1) for r in (q, *rates)], axis=0)
-    det, hand = (np.asarray(a) for a in _path_measures(task_map, jnp.asarray(np.where(np.isfinite(q), q, 0.0))))
-    singular = finite & ~(np.abs(det) >= tolerance)
-    below, above = finite[:, None] & (q < q_min), finite[:, None] & (q > q_max)
-    outside = below.any(axis=1) | above.any(axis=1)
+def _outside(q, q_min, q_max):
+    """Per row of ``q`` (N, n): ``(below, above)`` masks (N, n) of the coordinate bounds."""
+    return q < q_min, q > q_max
+
+
+def _violations(t, q, rates, det, hand, q_min, q_max, tolerance):
+    """First sample that breaks the path conditions, as ``(index, message)``, or ``None``.
+
+    ``det`` (N,) and ``hand`` (N, m) are ``det J`` and the hand position at each sample.
+    """
+    q, det, hand = np.asarray(q), np.asarray(det), np.asarray(hand)
+    pose_finite = np.isfinite(q).all(axis=-1)
+    finite = pose_finite & np.all([np.isfinite(np.asarray(r)).all(axis=-1) for r in rates], axis=0)
+    singular = pose_finite & ~(np.abs(det) >= tolerance)
+    below, above = _outside(q, q_min, q_max)
+    outside = pose_finite & (below.any(axis=1) | above.any(axis=1))
     bad = ~finite | singular | outside
     if not bad.any():
         return None
     k = int(np.argmax(bad))
-    if not finite[k]:
-        last = max(k - 1, 0)
-        return k, (
-            f"became non-finite at t = {t[k]:.6g} s (sample {k}); the last finite pose, at t = {t[last]:.6g} s, "
-            f"is q = {q[last].tolist()}, |det J| = {abs(det[last]):.4g}. Lower the force or k_f, or shorten dt"
-        )
     pose = f"q = {q[k].tolist()}, hand at x = {hand[k].tolist()} m"
     if singular[k]:
         return k, (
@@ -174,11 +176,17 @@ def _violations(task_map, t, q, rates, q_min, q_max, tolerance):
             f"|det J| = {abs(det[k]):.4g} < {tolerance}. Keep the path away from the singular pose "
             f"(for the SAM: x = d2 near 0) by changing the force profile, k_f or the start pose"
         )
-    i = int(np.argmax(below[k] | above[k]))
-    side, limit = ("below the lower", q_min[i]) if below[k, i] else ("above the upper", q_max[i])
+    if outside[k]:
+        i = int(np.argmax(below[k] | above[k]))
+        side, limit = ("below the lower", q_min[i]) if below[k, i] else ("above the upper", q_max[i])
+        return k, (
+            f"leaves the workspace at t = {t[k]:.6g} s (sample {k}): {pose}; coordinate {i} = {float(q[k, i])!r} is "
+            f"{side} bound {float(limit)!r}. Change the force profile, k_f or the start pose, or widen the bounds"
+        )
+    last = max(k - 1, 0)
     return k, (
-        f"leaves the workspace at t = {t[k]:.6g} s (sample {k}): {pose}; coordinate {i} = {float(q[k, i])!r} is "
-        f"{side} bound {float(limit)!r}. Change the force profile, k_f or the start pose, or widen the bounds"
+        f"became non-finite at t = {t[k]:.6g} s (sample {k}); the last finite pose, at t = {t[last]:.6g} s, "
+        f"is q = {q[last].tolist()}, |det J| = {abs(det[last]):.4g}. Lower the force or k_f, or shorten dt"
     )
 
 
@@ -207,7 +215,9 @@ def check_path(trajectory: Trajectory, task_map: AbstractTaskMap, *, q_min=None,
         condition.
     """
     n = trajectory.n_dof
-    found = _violations(task_map, np.asarray(trajectory.t), trajectory.q, (trajectory.qd, trajectory.qdd),
+    q = np.asarray(trajectory.q)
+    det, hand = _path_measures(task_map, jnp.asarray(np.where(np.isfinite(q), q, 0.0)))
+    found = _violations(np.asarray(trajectory.t), q, (trajectory.qd, trajectory.qdd), det, hand,
                         _bounds(q_min, -np.inf, n, "q_min"), _bounds(q_max, np.inf, n, "q_max"),
                         float(singularity_tolerance))
     if found is not None:
@@ -312,19 +322,20 @@ def admittance(task_map: AbstractTaskMap, force: Callable, q0, *, k_f, duration,
         raise ConfigError(f"force(t) must have shape ({n},), one component per Cartesian row, got {force_shape}")
     low, high = _bounds(q_min, -np.inf, n, "q_min"), _bounds(q_max, np.inf, n, "q_max")
     if not is_traced(q0):
-        found = _violations(task_map, np.zeros(1), q0[None], (), low, high, float(singularity_tolerance))
-        if found is not None:
-            raise ModelError(f"the start pose q0 {found[1]}")
+        below, above = _outside(np.asarray(q0)[None], low, high)
+        if below.any() or above.any():
+            raise ModelError(f"the start pose q0 = {np.asarray(q0).tolist()} lies outside the bounds "
+                             f"q_min = {low.tolist()}, q_max = {high.tolist()}; start inside the workspace")
 
     def maybe(value):
         return None if value is None else jnp.asarray(value, dtype=float)
 
-    q, qd, qdd, x, xd, xdd, handle_force = _admittance_core(
+    q, qd, qdd, x, xd, xdd, handle_force, det = _admittance_core(
         task_map, force, q0, jnp.asarray(k_f, dtype=float), maybe(filter_bandwidth), maybe(admittance_mass),
         n_samples, jnp.asarray(dt, dtype=float), substeps)
     t = sample_times(n_samples, dt)
     if not is_traced(q, qd, qdd):
-        found = _violations(task_map, np.asarray(t), q, (qd, qdd), low, high, float(singularity_tolerance))
+        found = _violations(np.asarray(t), q, (qd, qdd), det, x, low, high, float(singularity_tolerance))
         if found is not None:
             raise ModelError(f"the path {found[1]}")
     return Trajectory(t, q, qd, qdd, x=x, xd=xd, xdd=xdd, force=handle_force, dt=float(dt))
