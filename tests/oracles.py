@@ -452,8 +452,9 @@ def sympy_lagrange(kinds, dh_rows, masses, coms, inertias, gravity, q, qd, qdd):
     """Symbolic ``tau`` of the Euler-Lagrange equations for a DH chain.
 
     All arguments are sympy objects (``dh_rows`` a list of ``(a, alpha, d, theta)``,
-    ``coms`` 3x1 matrices, ``inertias`` 3x3 matrices, ``gravity`` 3x1). Returns a list of
-    expressions, one per coordinate. The angular velocity is ``vee(Rdot R^T)``, trig-simplified.
+    ``coms`` 3x1 matrices, ``inertias`` 3x3 matrices about the COM, ``gravity`` 3x1).
+    Returns a list of expressions, one per coordinate. The body-frame angular velocity is
+    ``vee(R^T Rdot)``, so the rotational energy is ``1/2 w_b^T I w_b``.
     """
     transform = sp.eye(4)
     kinetic, potential = 0, 0
@@ -465,15 +466,15 @@ def sympy_lagrange(kinds, dh_rows, masses, coms, inertias, gravity, q, qd, qdd):
         elif kind == "prismatic":
             d = d + q[k]
             k += 1
-        transform = transform * _sym_dh(a, alpha, d, theta)
+        transform = sp.simplify(transform * _sym_dh(a, alpha, d, theta))
         rotation = transform[:3, :3]
         centre = rotation * c + transform[:3, 3]
         velocity = sum((centre.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 1))
         rotation_rate = sum((rotation.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 3))
-        skew = sp.simplify(rotation_rate * rotation.T)
+        skew = sp.simplify(rotation.T * rotation_rate)
         omega = sp.Matrix([skew[2, 1], skew[0, 2], skew[1, 0]])
         kinetic += sp.Rational(1, 2) * m * (velocity.T * velocity)[0] + sp.Rational(1, 2) * (
-            omega.T * rotation * inertia * rotation.T * omega)[0]
+            omega.T * inertia * omega)[0]
         potential += -m * (gravity.T * centre)[0]
     lag = kinetic - potential
     tau = []
