@@ -428,60 +428,120 @@ def christoffel_matrix(mass_fn, q, qd):
 # --------------------------------------------------------------------------------------
 
 
-def _sym_dh(a, alpha, d, theta):
-    def rx(t):
-        return sp.Matrix([[1, 0, 0, 0], [0, sp.cos(t), -sp.sin(t), 0], [0, sp.sin(t), sp.cos(t), 0], [0, 0, 0, 1]])
+class SymbolicChain(NamedTuple):
+    """A chain's Euler-Lagrange equations, exact, as polynomials.
 
-    def rz(t):
-        return sp.Matrix([[sp.cos(t), -sp.sin(t), 0, 0], [sp.sin(t), sp.cos(t), 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
-
-    def tx(x):
-        m = sp.eye(4)
-        m[0, 3] = x
-        return m
-
-    def tz(x):
-        m = sp.eye(4)
-        m[2, 3] = x
-        return m
-
-    return rx(alpha) * tx(a) * rz(theta) * tz(d)
-
-
-def sympy_lagrange(kinds, dh_rows, masses, coms, inertias, gravity, q, qd, qdd):
-    """Symbolic ``tau`` of the Euler-Lagrange equations for a DH chain.
-
-    All arguments are sympy objects (``dh_rows`` a list of ``(a, alpha, d, theta)``,
-    ``coms`` 3x1 matrices, ``inertias`` 3x3 matrices about the COM, ``gravity`` 3x1).
-    Returns a list of expressions, one per coordinate. The body-frame angular velocity is
-    ``vee(R^T Rdot)``, so the rotational energy is ``1/2 w_b^T I w_b``.
+    ``sin q_i`` and ``cos q_i`` of a revolute joint are the generators ``s_<name>``,
+    ``c_<name>``; a prismatic joint's ``q_i`` is a generator itself. Every kinematic quantity
+    is then a polynomial, and reduction modulo ``s_i^2 + c_i^2 - 1`` (:meth:`normal`) decides
+    equality exactly.
     """
-    transform = sp.eye(4)
-    kinetic, potential = 0, 0
-    k = 0
-    for kind, (a, alpha, d, theta), m, c, inertia in zip(kinds, dh_rows, masses, coms, inertias):
+
+    ring: object
+    q: tuple      # sympy symbols of the coordinates
+    qd: tuple
+    qdd: tuple
+    sines: dict   # coordinate index -> sympy symbol, revolute joints only
+    cosines: dict
+    tau: list     # sympy expressions (in s, c, prismatic q, qd, qdd and the parameters)
+
+    def normal(self, expr):
+        """Canonical form of a sympy polynomial modulo ``s_i^2 + c_i^2 = 1``."""
+        identities = [self.ring(self.cosines[i] ** 2 + self.sines[i] ** 2 - 1) for i in self.sines]
+        return self.ring(sp.expand(expr)).rem(identities).as_expr() if identities else sp.expand(expr)
+
+    def substitute_angles(self, expr):
+        """``expr`` with ``s_i -> sin q_i`` and ``c_i -> cos q_i``."""
+        return expr.subs({**{self.sines[i]: sp.sin(self.q[i]) for i in self.sines},
+                          **{self.cosines[i]: sp.cos(self.q[i]) for i in self.cosines}})
+
+
+def sympy_lagrange(kinds, dh_rows, masses, coms, inertias, gravity, names=None):
+    """Exact symbolic Euler-Lagrange equations of a DH chain.
+
+    Parameters are sympy objects: ``dh_rows`` ``(a, alpha, d, theta)`` constants whose trig
+    functions evaluate exactly (0, +-pi/2, ...); ``coms`` 3-sequences in frame {i};
+    ``inertias`` 3x3 nested sequences about the COM; ``gravity`` a 3-sequence.
+
+    ``T_0_i`` is the product of Craig eq 3.6's four screw factors; ``L = T - U`` with
+    ``T = 1/2 m v.v + 1/2 w_b^T I w_b`` (``w_b = vee(R^T Rdot)``) and ``U = -m g.p_c``;
+    ``tau_i = d/dt dL/dqd_i - dL/dq_i``, the time derivative along ``(qd, qdd)``. All algebra
+    is in a sparse polynomial ring, reduced modulo ``s^2 + c^2 = 1`` after every product.
+    """
+    n = sum(kind != "fixed" for kind in kinds)
+    names = names or [f"q{i + 1}" for i in range(n)]
+    q = tuple(sp.Symbol(name, real=True) for name in names)
+    qd = tuple(sp.Symbol(f"{name}_d", real=True) for name in names)
+    qdd = tuple(sp.Symbol(f"{name}_dd", real=True) for name in names)
+    revolute = [i for i, kind in enumerate(k for k in kinds if k != "fixed") if kind == "revolute"]
+    sines = {i: sp.Symbol(f"s_{names[i]}", real=True) for i in revolute}
+    cosines = {i: sp.Symbol(f"c_{names[i]}", real=True) for i in revolute}
+    inputs = [*masses, *(x for c in coms for x in c), *(x for i in inertias for row in i for x in row), *gravity,
+              *(x for row in dh_rows for x in row)]
+    parameters = sorted(set().union(*(sp.sympify(x).free_symbols for x in inputs)), key=str)
+    generators = [*sines.values(), *cosines.values(), *(q[i] for i in range(n) if i not in sines), *qd, *qdd,
+                  *parameters]
+    ring = sp.ring(generators, sp.QQ)[0]
+    identities = [ring(cosines[i] ** 2 + sines[i] ** 2 - 1) for i in revolute]
+    chain = SymbolicChain(ring, q, qd, qdd, sines, cosines, [])
+
+    def poly(x):
+        return ring(sp.expand(sp.sympify(x)))
+
+    def reduce(p):
+        return p.rem(identities) if identities else p
+
+    def d_dq(p, i):
+        if i in sines:
+            return ring(cosines[i]) * p.diff(ring(sines[i])) - ring(sines[i]) * p.diff(ring(cosines[i]))
+        return p.diff(ring(q[i]))
+
+    def rate(p):
+        return sum((d_dq(p, j) * ring(qd[j]) for j in range(n)), ring(0))
+
+    def matmul(a, b):
+        return [[reduce(sum((a[i][k] * b[k][j] for k in range(len(b))), ring(0))) for j in range(len(b[0]))]
+                for i in range(len(a))]
+
+    def screw(a, alpha, d, cos_theta, sin_theta):
+        ca, sa = poly(sp.cos(alpha)), poly(sp.sin(alpha))
+        one, zero = ring(1), ring(0)
+        rx = [[one, zero, zero, zero], [zero, ca, -sa, zero], [zero, sa, ca, zero], [zero, zero, zero, one]]
+        tx = [[one, zero, zero, poly(a)], [zero, one, zero, zero], [zero, zero, one, zero], [zero, zero, zero, one]]
+        rz = [[cos_theta, -sin_theta, zero, zero], [sin_theta, cos_theta, zero, zero], [zero, zero, one, zero],
+              [zero, zero, zero, one]]
+        tz = [[one, zero, zero, zero], [zero, one, zero, zero], [zero, zero, one, d], [zero, zero, zero, one]]
+        return matmul(matmul(matmul(rx, tx), rz), tz)
+
+    transform = [[ring(int(i == j)) for j in range(4)] for i in range(4)]
+    kinetic, potential, k = ring(0), ring(0), 0
+    g = [poly(x) for x in gravity]
+    for kind, (a, alpha, d, theta), m, com, inertia in zip(kinds, dh_rows, masses, coms, inertias):
+        ct, st, d = poly(sp.cos(theta)), poly(sp.sin(theta)), poly(d)
         if kind == "revolute":
-            theta = theta + q[k]
-            k += 1
+            ct, st = ct * ring(cosines[k]) - st * ring(sines[k]), st * ring(cosines[k]) + ct * ring(sines[k])
         elif kind == "prismatic":
-            d = d + q[k]
-            k += 1
-        transform = sp.simplify(transform * _sym_dh(a, alpha, d, theta))
-        rotation = transform[:3, :3]
-        centre = rotation * c + transform[:3, 3]
-        velocity = sum((centre.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 1))
-        rotation_rate = sum((rotation.diff(qj) * qdj for qj, qdj in zip(q, qd)), sp.zeros(3, 3))
-        skew = sp.simplify(rotation.T * rotation_rate)
-        omega = sp.Matrix([skew[2, 1], skew[0, 2], skew[1, 0]])
-        kinetic += sp.Rational(1, 2) * m * (velocity.T * velocity)[0] + sp.Rational(1, 2) * (
-            omega.T * inertia * omega)[0]
-        potential += -m * (gravity.T * centre)[0]
-    lag = kinetic - potential
-    tau = []
-    for i in range(len(q)):
-        p = lag.diff(qd[i])
-        tau.append(sum(p.diff(qd[j]) * qdd[j] + p.diff(q[j]) * qd[j] for j in range(len(q))) - lag.diff(q[i]))
-    return tau
+            d = d + ring(q[k])
+        k += kind != "fixed"
+        transform = matmul(transform, screw(a, alpha, d, ct, st))
+        rotation = [row[:3] for row in transform[:3]]
+        com_p = [poly(x) for x in com]
+        centre = [sum((rotation[i][j] * com_p[j] for j in range(3)), transform[i][3]) for i in range(3)]
+        velocity = [reduce(rate(x)) for x in centre]
+        rotation_t = [[rotation[j][i] for j in range(3)] for i in range(3)]
+        skew = matmul(rotation_t, [[rate(x) for x in row] for row in rotation])
+        omega = [skew[2][1], skew[0][2], skew[1][0]]
+        inertia_p = [[poly(x) for x in row] for row in inertia]
+        m_p = poly(m)
+        kinetic += m_p * sum((v * v for v in velocity), ring(0)) / 2
+        kinetic += sum((omega[i] * inertia_p[i][j] * omega[j] for i in range(3) for j in range(3)), ring(0)) / 2
+        potential -= m_p * sum((g[i] * centre[i] for i in range(3)), ring(0))
+    lag = reduce(kinetic - potential)
+    for i in range(n):
+        momentum = lag.diff(ring(qd[i]))
+        rate_of_momentum = rate(momentum) + sum((momentum.diff(ring(qd[j])) * ring(qdd[j]) for j in range(n)), ring(0))
+        chain.tau.append(reduce(rate_of_momentum - d_dq(lag, i)).as_expr())
+    return chain
 
 
 # --------------------------------------------------------------------------------------

@@ -17,7 +17,6 @@ import pytest
 from scipy import integrate, interpolate
 
 import oracles
-import robotadapt as ra
 from robotadapt import reference as rf
 from robotadapt.errors import ConfigError, ModelError
 
@@ -266,7 +265,7 @@ def test_from_function_differentiates_exactly():
     e, c, s = np.exp(-t), np.cos(3 * t), np.sin(3 * t)
     expected = np.stack([e * c, t**4, -e * c - 3 * e * s, 4 * t**3, -8 * e * c + 6 * e * s, 12 * t**2], axis=1)
     oracles.compare("from_function vs analytic", np.concatenate([traj.q, traj.qd, traj.qdd], axis=1),
-                    expected[:, [0, 1, 2, 3, 4, 5]], rtol=1e-13)
+                    expected, rtol=1e-13)
 
 
 # --------------------------------------------------------------------------------------
@@ -432,7 +431,8 @@ def test_thesis_velocity_and_acceleration_are_the_force_path(thesis):
     jac = sam_jacobian(q)
     velocity = np.einsum("nij,nj->ni", jac, qd)
     oracles.compare("admittance J qd vs k_f R F", velocity, K_F * world, rtol=1e-13)
-    rotation_rate = np.array([[[-np.cos(a), np.sin(a)], [-np.sin(a), -np.cos(a)]] for a in q[:, 0]]) * qd[:, 0, None, None]
+    rotation_rate = (np.array([[[-np.cos(a), np.sin(a)], [-np.sin(a), -np.cos(a)]] for a in q[:, 0]])
+                     * qd[:, 0, None, None])
     s, c, d = np.sin(q[:, 0]), np.cos(q[:, 0]), q[:, 1]
     jdot_qd = np.stack([-2 * qd[:, 1] * s * qd[:, 0] - d * c * qd[:, 0] ** 2,
                         2 * qd[:, 1] * c * qd[:, 0] - d * s * qd[:, 0] ** 2], axis=1)
@@ -443,7 +443,8 @@ def test_thesis_velocity_and_acceleration_are_the_force_path(thesis):
                     running_integral(K_F * world, thesis.dt), rtol=1e-6)
     oracles.compare("admittance xd, xdd, x fields", np.concatenate([thesis.x, thesis.xd, thesis.xdd], axis=1),
                     np.concatenate([sam_position(q), velocity, acceleration], axis=1), rtol=1e-12)
-    check_consistent("thesis admittance", thesis, rtol=0.2 * thesis.dt**2, rtol_qdd=thesis.dt)  # jerk jumps at push ends
+    # the jerk jumps at the ends of each push: the difference quotient of qd is first order there
+    check_consistent("thesis admittance", thesis, rtol=0.2 * thesis.dt**2, rtol_qdd=thesis.dt)
 
 
 def test_thesis_profile_is_a_realistic_push_pattern(thesis):

@@ -50,6 +50,23 @@ from .model import (  # noqa: E402
 
 __version__ = "0.1.0"
 
+_LAZY = {
+    "derive_equations": ("robotadapt.dynamics.symbolic", "derive"),
+    "SymbolicEquations": ("robotadapt.dynamics.symbolic", "SymbolicEquations"),
+    "SymbolicChain": ("robotadapt.dynamics.symbolic", "SymbolicChain"),
+    "symbolic_chain": ("robotadapt.dynamics.symbolic", "symbolic_chain"),
+}
+
+
+def __getattr__(name):
+    # The symbolic layer loads sympy's printers; import it only when asked for.
+    if name in _LAZY:
+        import importlib
+
+        module, attribute = _LAZY[name]
+        return getattr(importlib.import_module(module), attribute)
+    raise AttributeError(f"module 'robotadapt' has no attribute {name!r}")
+
 __all__ = [
     "AdaptationLaw", "AugmentedModel", "BasisTerm", "ComputedTorque", "CraigAdaptive",
     "MeasurementNoise", "PDController", "ParameterSchedule", "SimulationResult", "SlotineLi",
@@ -59,5 +76,5 @@ __all__ = [
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
     "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
     "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
-    "rnea", "sam", "solve_spd",
+    "rnea", "sam", "solve_spd", *_LAZY,
 ]

@@ -23,10 +23,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from .dynamics.terms import mvg, regressor
+
+_mvg = eqx.filter_jit(mvg)  # eager calls of the constrained model are slow op by op
+_regressor = eqx.filter_jit(regressor)
 from .errors import ModelError
 from .model.chain import Chain, Link
 from .model.constrained import AbstractConstraint, ConstrainedModel
@@ -305,7 +309,7 @@ def simple_mvg(q, qd, params: Mapping[str, float]):
     """
     q = _concrete_vector(q, 2, "q")
     qd = _concrete_vector(qd, 2, "qd")
-    return mvg(simple_chain(params), q, qd)
+    return _mvg(simple_chain(params), q, qd)
 
 
 def complex_joint_mvg(theta, theta_d, params: Mapping[str, float], R: float = R_DEFAULT):
@@ -315,7 +319,7 @@ def complex_joint_mvg(theta, theta_d, params: Mapping[str, float], R: float = R_
     """
     theta = _concrete_vector(theta, 3, "theta")
     theta_d = _concrete_vector(theta_d, 3, "theta_d")
-    return mvg(complex_chain(params, R=R), theta, theta_d)
+    return _mvg(complex_chain(params, R=R), theta, theta_d)
 
 
 def complex_mvg(q, qd, params: Mapping[str, float], R: float = R_DEFAULT, Z: float = Z_DEFAULT,
@@ -331,7 +335,7 @@ def complex_mvg(q, qd, params: Mapping[str, float], R: float = R_DEFAULT, Z: flo
     qd = _concrete_vector(qd, 2, "qd")
     model = complex_model(params, R=R, Z=Z, branch=branch)
     model.constraint.check(q)
-    return mvg(model, q, qd)
+    return _mvg(model, q, qd)
 
 
 def simple_regressor(q, qd, qdd):
@@ -339,4 +343,4 @@ def simple_regressor(q, qd, qdd):
     q = _concrete_vector(q, 2, "q")
     qd = _concrete_vector(qd, 2, "qd")
     qdd = _concrete_vector(qdd, 2, "qdd")
-    return regressor(simple_parameter_model(), q, qd, qdd)
+    return _regressor(simple_parameter_model(), q, qd, qdd)

@@ -174,7 +174,9 @@ class SampledForce(eqx.Module):
         steps = np.diff(t)
         if (steps <= 0.0).any():
             k = int(np.argmax(steps <= 0.0))
-            raise ConfigError(f"t must be strictly increasing; t[{k}] = {float(t[k])!r} s, t[{k + 1}] = {float(t[k + 1])!r} s")
+            raise ConfigError(
+                f"t must be strictly increasing; t[{k}] = {float(t[k])!r} s, t[{k + 1}] = {float(t[k + 1])!r} s"
+            )
         if kind == "linear":
             coefficients = np.stack([np.diff(force, axis=0) / steps[:, None], force[:-1]])
         elif kind == "pchip":

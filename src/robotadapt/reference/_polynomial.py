@@ -43,7 +43,9 @@ def waypoints(times, q, qd=None, qdd=None, *, dt) -> Trajectory:
         raise ConfigError("times fix the sampling and must be concrete, not traced")
     times = np.asarray(times, dtype=float)
     if times.ndim != 1 or times.shape[0] < 2 or not np.isfinite(times).all():
-        raise ConfigError(f"times must be a 1-D array of at least 2 finite waypoint times, got {np.asarray(times).tolist()!r}")
+        raise ConfigError(
+            f"times must be a 1-D array of at least 2 finite waypoint times, got {np.asarray(times).tolist()!r}"
+        )
     if times[0] != 0.0:
         raise ConfigError(f"times[0] must be 0 s (trajectories start at t = 0), got {float(times[0])!r}")
     if (np.diff(times) <= 0.0).any():

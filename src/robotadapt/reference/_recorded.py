@@ -76,7 +76,9 @@ def recorded(t, q, qd=None, qdd=None, *, dt, smoothing=None, degree=None) -> Tra
         raise ConfigError(f"t must be a 1-D array of finite recording times, got shape {t.shape}")
     if (np.diff(t) <= 0.0).any():
         k = int(np.argmax(np.diff(t) <= 0.0))
-        raise ConfigError(f"t must be strictly increasing; t[{k}] = {float(t[k])!r} s, t[{k + 1}] = {float(t[k + 1])!r} s")
+        raise ConfigError(
+            f"t must be strictly increasing; t[{k}] = {float(t[k])!r} s, t[{k + 1}] = {float(t[k + 1])!r} s"
+        )
     if q is None:
         raise ConfigError("q is required: the recorded positions, shape (K, n)")
     data = {}
