@@ -143,12 +143,12 @@ EXTRA_INERTIA = dict(Ixx1=3.0, Ixx2=2.0, Ixx3=0.4, Iyy3=0.7, Izz3=0.9)
 
 
 def _p(params, name):
-    return float(params.get(name, 0.0))
+    return params.get(name, 0.0)
 
 
 def sam_simple_robot(params, L2=1.372, g=G0):
     """First Table 2.2 (RP), COMs eq 2.6, inertias eq 2.7; payload point mass at frame {3}."""
-    P = lambda n: _p(params, n)  # noqa: E731
+    P = lambda n: float(_p(params, n))  # noqa: E731
     dh = np.array([
         [0.0, 0.0, 0.0, np.pi / 2],
         [0.0, np.pi / 2, 0.0, 0.0],
@@ -163,7 +163,7 @@ def sam_simple_robot(params, L2=1.372, g=G0):
 
 def sam_complex_robot(params, L1=1.5, L2=1.5, g=G0):
     """Table 2.3 (3R): massless turntable; COMs along the links (erratum 6); payload at {4}."""
-    P = lambda n: _p(params, n)  # noqa: E731
+    P = lambda n: float(_p(params, n))  # noqa: E731
     dh = np.array([
         [0.0, 0.0, 0.0, 0.0],
         [0.0, np.pi / 2, 0.0, 0.0],
@@ -587,15 +587,17 @@ def eq_3_28(params):
     return np.array([P("Izz1") + P("Iyy2"), P("m1") * P("Lc1") ** 2, P("m2"), P("m3")])
 
 
-def rr_closed_form(params, q, qd, R=1.5, g=G0):
-    """3R ``(M, V, G)`` from ``docs/thesis-notes.md`` §1 (L1 = L2 = R)."""
+def rr_closed_form_terms(params, s2, c2, s3, c3, qd, R, g):
+    """3R ``(M, V, G)`` of ``docs/thesis-notes.md`` §1 (L1 = L2 = R) as nested lists.
+
+    Generic over the scalar type (floats or sympy); angles enter through their sines and
+    cosines, ``c23 = c2 c3 - s2 s3`` and ``s23 = s2 c3 + c2 s3``.
+    """
     P = lambda n: _p(params, n)  # noqa: E731
     m1, m2, m3, Lc1, Lc2 = P("m1"), P("m2"), P("m3"), P("Lc1"), P("Lc2")
     L1 = L2 = R
-    _, t2, t3 = q
     t1d, t2d, t3d = qd
-    s2, c2, s3, c3 = np.sin(t2), np.cos(t2), np.sin(t3), np.cos(t3)
-    s23, c23 = np.sin(t2 + t3), np.cos(t2 + t3)
+    s23, c23 = s2 * c3 + c2 * s3, c2 * c3 - s2 * s3
     K = m2 * Lc2 + m3 * L2
     Ix, Iy, Iz = P("Ixx2") + P("Ixx3"), P("Iyy2") + P("Iyy3"), P("Izz2") + P("Izz3")
     m11 = (P("Ixx1") * s2**2 + P("Iyy1") * c2**2 + Ix * s23**2 + Iy * c23**2 + m1 * Lc1**2 * c2**2
@@ -610,14 +612,21 @@ def rr_closed_form(params, q, qd, R=1.5, g=G0):
         L1**2 + L2**2 + 2 * L1 * L2 * c3)
     m23 = Iz + m2 * (Lc2**2 + L1 * Lc2 * c3) + m3 * (L2**2 + L1 * L2 * c3)
     m33 = Iz + m2 * Lc2**2 + m3 * L2**2
-    M = np.array([[m11, 0.0, 0.0], [0.0, m22, m23], [0.0, m23, m33]])
-    V = np.array([
+    M = [[m11, 0, 0], [0, m22, m23], [0, m23, m33]]
+    V = [
         t1d * (dm11_d2 * t2d + dm11_d3 * t3d),
-        -0.5 * dm11_d2 * t1d**2 - L1 * K * s3 * (2 * t2d * t3d + t3d**2),
-        -0.5 * dm11_d3 * t1d**2 + L1 * K * s3 * t2d**2,
-    ])
-    G = np.array([0.0, g * ((m1 * Lc1 + (m2 + m3) * L1) * c2 + K * c23), g * K * c23])
+        -dm11_d2 * t1d**2 / 2 - L1 * K * s3 * (2 * t2d * t3d + t3d**2),
+        -dm11_d3 * t1d**2 / 2 + L1 * K * s3 * t2d**2,
+    ]
+    G = [0, g * ((m1 * Lc1 + (m2 + m3) * L1) * c2 + K * c23), g * K * c23]
     return M, V, G
+
+
+def rr_closed_form(params, q, qd, R=1.5, g=G0):
+    """Numeric 3R ``(M, V, G)`` (notes §1) at one state."""
+    _, t2, t3 = q
+    M, V, G = rr_closed_form_terms(params, np.sin(t2), np.cos(t2), np.sin(t3), np.cos(t3), qd, R, g)
+    return np.array(M, dtype=float), np.array(V, dtype=float), np.array(G, dtype=float)
 
 
 def eq_2_5(q, L2):

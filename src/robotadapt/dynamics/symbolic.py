@@ -40,7 +40,7 @@ import sympy as sp
 
 from ..errors import ModelError
 from ..model.chain import JOINT_KINDS, Chain
-from . import _scalar3 as v3
+from ..model.inertia import standard_parameters
 from .kinematics import frame_poses
 from .rnea import newton_euler
 
@@ -408,40 +408,6 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
         joint_kinds=chain.joint_kinds, dh_rows=tuple(dh_rows), masses=tuple(masses), coms=tuple(coms),
         inertias=tuple(inertias), gravity=tuple(exact[field] for field in _GRAVITY_FIELDS), values=values,
     )
-
-
-def standard_parameters(mass, com, inertia) -> tuple:
-    """A body's 10 standard inertial parameters from mass, COM and COM inertia, on scalars.
-
-    The scalar-tuple form of :func:`robotadapt.model.inertia.inertial_vector` (same order,
-    ``(m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` about the frame origin, by the
-    parallel-axis theorem ``I_o = I_c + m (|c|^2 E - c c^T)``), for sympy expressions.
-
-    Parameters
-    ----------
-    mass : scalar
-        kg.
-    com : 3-tuple
-        m.
-    inertia : 3x3 tuple
-        kg m^2, about the COM.
-
-    Returns
-    -------
-    tuple of 10 scalars
-
-    Examples
-    --------
-    >>> import sympy as sp
-    >>> m, L, I = sp.symbols("m L I")
-    >>> standard_parameters(m, (L, 0, 0), ((0, 0, 0), (0, I, 0), (0, 0, I)))[-1]
-    I + L**2*m
-    """
-    squared = v3.dot(com, com)
-    origin = [[inertia[i][j] + mass * ((squared if i == j else 0) - com[i] * com[j]) for j in range(3)]
-              for i in range(3)]
-    first_moment = v3.scale(mass, com)
-    return (mass, *first_moment, origin[0][0], origin[0][1], origin[1][1], origin[0][2], origin[1][2], origin[2][2])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -19,9 +19,6 @@ from ..errors import ModelError
 PARAMETER_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 """Names of the 10 standard inertial parameters of one body, in vector order."""
 
-_TRIU = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
-
-
 def inertial_vector(mass, com, inertia):
     """Standard 10-vector of a body from its mass, COM and inertia about the COM.
 
@@ -49,9 +46,43 @@ def inertial_vector(mass, com, inertia):
     mass = jnp.asarray(mass, dtype=float)
     com = jnp.asarray(com, dtype=float)
     inertia = jnp.asarray(inertia, dtype=float)
-    origin_inertia = inertia + mass * (jnp.dot(com, com) * jnp.eye(3) - jnp.outer(com, com))
-    entries = [origin_inertia[i, j] for i, j in _TRIU]
-    return jnp.stack([mass, *(mass * com), *entries])
+    rows = tuple(tuple(inertia[i, j] for j in range(3)) for i in range(3))
+    return jnp.stack(standard_parameters(mass, tuple(com[i] for i in range(3)), rows))
+
+
+def standard_parameters(mass, com, inertia) -> tuple:
+    """A body's 10 standard inertial parameters from mass, COM and COM inertia, on scalars.
+
+    The scalar-tuple form behind :func:`inertial_vector` (same order,
+    ``(m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)`` about the frame origin, by the
+    parallel-axis theorem ``I_o = I_c + m (|c|^2 E - c c^T)``); scalars may be
+    floats, JAX arrays or sympy expressions.
+
+    Parameters
+    ----------
+    mass : scalar
+        kg.
+    com : 3-tuple
+        m.
+    inertia : 3x3 tuple
+        kg m^2, about the COM.
+
+    Returns
+    -------
+    tuple of 10 scalars
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> m, L, I = sp.symbols("m L I")
+    >>> standard_parameters(m, (L, 0, 0), ((0, 0, 0), (0, I, 0), (0, 0, I)))[-1]
+    I + L**2*m
+    """
+    squared = com[0] * com[0] + com[1] * com[1] + com[2] * com[2]
+    origin = [[inertia[i][j] + mass * ((squared if i == j else 0) - com[i] * com[j]) for j in range(3)]
+              for i in range(3)]
+    first_moment = (mass * com[0], mass * com[1], mass * com[2])
+    return (mass, *first_moment, origin[0][0], origin[0][1], origin[1][1], origin[0][2], origin[1][2], origin[2][2])
 
 
 def body_from_inertial_vector(pi):
