@@ -7,7 +7,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from . import control, sam, sim  # noqa: E402
+from . import control, reference, sam, sim  # noqa: E402
 from .control import (  # noqa: E402
     AdaptationLaw,
     ComputedTorque,
@@ -35,6 +35,7 @@ from .dynamics import (  # noqa: E402
 )
 from .errors import ConfigError, ModelError, RobotadaptError, SimulationError  # noqa: E402
 from .model.augmented import AugmentedModel, BasisTerm  # noqa: E402
+from .reference import Trajectory  # noqa: E402
 from .sim import MeasurementNoise, ParameterSchedule, SimulationResult, payload_schedule, simulate  # noqa: E402
 from .model import (  # noqa: E402
     AbstractConstraint,
@@ -70,7 +71,7 @@ def __getattr__(name):
 __all__ = [
     "AdaptationLaw", "AugmentedModel", "BasisTerm", "ComputedTorque", "CraigAdaptive",
     "MeasurementNoise", "PDController", "ParameterSchedule", "SimulationResult", "SlotineLi",
-    "SpongOrtegaAdaptive", "control", "design_pd_gains", "payload_schedule", "sim", "simulate",
+    "SpongOrtegaAdaptive", "Trajectory", "control", "reference", "design_pd_gains", "payload_schedule", "sim", "simulate",
     "AbstractConstraint", "AbstractModel", "Chain", "ConfigError", "ConstrainedModel", "Link",
     "LinearParameterModel", "ModelError", "RobotadaptError", "SimulationError", "bias_vector",
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",

@@ -56,8 +56,8 @@ class _State(eqx.Module):
     velocity: jax.Array | None
 
 
-_RK4_NODES = jnp.array([0.0, 0.5, 0.5, 1.0])
-_RK4_WEIGHTS = jnp.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+_RK4_NODES = np.array([0.0, 0.5, 0.5, 1.0])
+_RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
 
 
 def _rk4(rates, t, state, h):
