@@ -397,14 +397,19 @@ def point_jacobian(robot, q, frame, point):
 @jax.jit
 def _energy(padded, q, qd):
     def one(q, qd):
-        return kinetic_energy(padded, q, qd) + potential_energy(padded, q)
+        kinetic = kinetic_energy(padded, q, qd)
+        return kinetic, kinetic + potential_energy(padded, q)
 
     return jax.vmap(one)(q, qd)
 
 
 def robot_energy(robot, q, qd):
-    """Total mechanical energy ``T + U`` (J) from the oracle's own kinematics; ``q, qd`` (k, n)."""
-    return np.asarray(_energy(pad(robot), _pad_q(q), _pad_q(qd)))
+    """Kinetic and total mechanical energy ``(T, T + U)`` (J) from the oracle's own kinematics.
+
+    ``q, qd`` have shape (k, n_dof); each result has shape (k,).
+    """
+    kinetic, total = _energy(pad(robot), _pad_q(q), _pad_q(qd))
+    return np.asarray(kinetic), np.asarray(total)
 
 
 # --------------------------------------------------------------------------------------

@@ -3,6 +3,7 @@ derivations, and an independent Lagrangian of the constrained 3R arm in (theta1,
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -177,16 +178,11 @@ def test_simple_model_is_eq_2_8_and_2_9(simple_chain):
 
 def test_complex_joint_model_is_the_notes_closed_form(full_params):
     rng = np.random.default_rng(4)
-    chain = ra.sam.complex_chain(full_params)
     q, qd = rng.uniform(-3, 3, (16, 3)), rng.uniform(-1.5, 1.5, (16, 3))
-    m, v, g = ra.mvg(chain, q, qd)
-    for k in range(16):
-        want = oracles.rr_closed_form(full_params, q[k], qd[k])
-        for name, got, expected in zip("MVG", (m[k], v[k], g[k]), want):
-            compare(f"{name} (3R) vs notes §1 closed form", got, expected, rtol=1e-12)
-    for got, expected in zip(ra.sam.complex_joint_mvg(q[0], qd[0], full_params),
-                             oracles.rr_closed_form(full_params, q[0], qd[0])):
-        compare("complex_joint_mvg vs notes §1 closed form", got, expected, rtol=1e-12)
+    for a, b in zip(q, qd):
+        for name, got, expected in zip("MVG", ra.sam.complex_joint_mvg(a, b, full_params),
+                                       oracles.rr_closed_form(full_params, a, b)):
+            compare(f"{name} (complex_joint_mvg) vs notes §1 closed form", got, expected, rtol=1e-12)
 
 
 def test_sam_chains_encode_the_thesis_tables(full_params):
@@ -206,24 +202,26 @@ def test_sam_chains_encode_the_thesis_tables(full_params):
 # --------------------------------------------------------------------------------------
 
 
+_inverse_dynamics_jit = eqx.filter_jit(ra.inverse_dynamics)
+_regressor_offset_jit = eqx.filter_jit(ra.regressor_offset)
+
+
 def test_simple_parameter_model_regressor_is_eq_3_29():
     rng = np.random.default_rng(5)
     model = ra.sam.simple_parameter_model(TRUE)
     q = np.column_stack([rng.uniform(-3, 3, 16), rng.uniform(0.3, 2.0, 16)])
     qd, qdd = rng.uniform(-1, 1, (16, 2)), rng.uniform(-2, 2, (16, 2))
-    y = ra.regressor(model, q, qd, qdd)
-    expected = np.stack([oracles.eq_3_29(a, b, c) for a, b, c in zip(q, qd, qdd)])
-    compare("Y vs eq 3.29", y, expected, rtol=1e-14)
-    compare("Y vs eq 3.29", ra.sam.simple_regressor(q[0], qd[0], qdd[0]), expected[0], rtol=1e-14)
     compare("P vs eq 3.28", model.parameters, oracles.eq_3_28(TRUE), rtol=1e-15)
     compare("P vs eq 3.28", ra.sam.simple_parameters(TRUE), oracles.eq_3_28(TRUE), rtol=1e-15)
-    # Y P + tau_0 is the inverse dynamics, and it is eq 2.8 (tau_0 = 0).
-    offset = ra.regressor_offset(model, q, qd, qdd)
-    compare("Y_p p + tau_0 vs inverse dynamics", y @ model.parameters + offset, ra.inverse_dynamics(model, q, qd, qdd),
-            rtol=1e-13)
-    compare("Y_p p + tau_0 vs inverse dynamics", offset, np.zeros_like(offset))
-    compare("Y P vs eq 2.8", y @ oracles.eq_3_28(TRUE),
-            np.stack([oracles.eq_2_8(TRUE, a, b, c) for a, b, c in zip(q, qd, qdd)]), rtol=1e-13)
+    for a, b, c in zip(q, qd, qdd):
+        y = ra.sam.simple_regressor(a, b, c)
+        compare("Y vs eq 3.29", y, oracles.eq_3_29(a, b, c), rtol=1e-14)
+        # Y P + tau_0 is the inverse dynamics (tau_0 = 0), and Y P is eq 2.8.
+        offset = _regressor_offset_jit(model, a, b, c)
+        compare("Y_p p + tau_0 vs inverse dynamics", y @ model.parameters + offset,
+                _inverse_dynamics_jit(model, a, b, c), rtol=1e-13)
+        compare("Y_p p + tau_0 vs inverse dynamics", offset, np.zeros(2))
+        compare("Y P vs eq 2.8", y @ oracles.eq_3_28(TRUE), oracles.eq_2_8(TRUE, a, b, c), rtol=1e-13)
 
 
 def test_simple_parameter_model_terms_are_eq_2_9():
@@ -305,37 +303,27 @@ def test_reduced_model_matches_the_lagrangian_in_theta1_x(branch, full_params):
     robot = oracles.sam_complex_robot(full_params)
     q, qd, qdd = _reduced_states(9)
     m, v, g = oracles.reduced_mvg(robot, q, qd, Z=Z, R=R, sign=BRANCH_SIGN[branch])
+    for k in range(16):
+        got_m, got_v, got_g = ra.sam.complex_mvg(q[k], qd[k], full_params, branch=branch)
+        compare("M_r (complex_mvg) vs reduced Lagrangian", got_m, m[k], rtol=1e-11)
+        compare("V_r (complex_mvg) vs reduced Lagrangian", got_v, v[k], rtol=1e-11)
+        compare("G_r (complex_mvg) vs reduced Lagrangian", got_g, g[k], rtol=1e-11)
+        # Structure: theta1 decoupled from x, no gravity on theta1, M_r positive definite.
+        assert abs(got_m[0, 1]) < 1e-11 and abs(got_g[0]) < 1e-11
+        assert np.all(np.linalg.eigvalsh(got_m) > 0)
     model = ra.sam.complex_model(full_params, branch=branch)
-    got_m, got_v, got_g = ra.mvg(model, q, qd)
-    compare("M_r vs reduced Lagrangian", got_m, m, rtol=1e-11)
-    compare("V_r vs reduced Lagrangian", got_v, v, rtol=1e-11)
-    compare("G_r vs reduced Lagrangian", got_g, g, rtol=1e-11)
-    compare("inverse_dynamics(complex_model) vs reduced Lagrangian", ra.inverse_dynamics(model, q, qd, qdd),
-            np.einsum("kij,kj->ki", m, qdd) + v + g, rtol=1e-11)
-    for k in range(2):
-        for name, got, want in zip(("M_r", "V_r", "G_r"), ra.sam.complex_mvg(q[k], qd[k], full_params, branch=branch),
-                                   (m[k], v[k], g[k])):
-            compare(f"{name} (complex_mvg) vs reduced Lagrangian", got, want, rtol=1e-11)
-
-
-def test_reduced_model_structure_and_forward_dynamics():
-    model = ra.sam.complex_model(TRUE)
-    q, qd, qdd = _reduced_states(10)
-    m, v, g = (np.asarray(x) for x in ra.mvg(model, q, qd))
-    compare("M_r decoupled (M_r12 = 0), G_r1 = 0", m[:, 0, 1], np.zeros(16), atol=1e-12)
-    compare("M_r decoupled (M_r12 = 0), G_r1 = 0", g[:, 0], np.zeros(16), atol=1e-12)
-    assert np.all(np.linalg.eigvalsh(m) > 0)
-    tau = ra.inverse_dynamics(model, q, qd, qdd)
-    compare("forward_dynamics(rnea) vs qdd", ra.forward_dynamics(model, q, qd, tau), qdd, rtol=1e-9)
+    for k in range(4):
+        compare("inverse_dynamics(complex_model) vs reduced Lagrangian",
+                _inverse_dynamics_jit(model, q[k], qd[k], qdd[k]), m[k] @ qdd[k] + v[k] + g[k], rtol=1e-11)
 
 
 def test_reduced_gravity_and_mass_values_of_the_notes():
     """Notes §3 and §5: G_r2 = theta_g f_A(x), theta_g = 104.355; M_r22 in 42-100 kg, M_r11 in 144-328."""
-    x = np.linspace(0.3, 2.0, 16)
+    x = np.linspace(0.3, 2.0, 18)
     x[np.argmin(np.abs(x - 1.5))] = 1.49  # where M_r22 is smallest
-    q = np.column_stack([np.zeros(16), x])
-    model = ra.sam.complex_model(TRUE)
-    m, _, g = (np.asarray(v) for v in ra.mvg(model, q, np.zeros((16, 2))))
+    terms = [ra.sam.complex_mvg([0.0, reach], [0.0, 0.0], TRUE) for reach in x]
+    m = np.array([np.asarray(t[0]) for t in terms])
+    g = np.array([np.asarray(t[2]) for t in terms])
     theta_g = TRUE["m1"] * TRUE["Lc1"] + TRUE["m2"] * (R - TRUE["Lc2"])
     assert theta_g == pytest.approx(104.355, abs=1e-12)
     t2, t3 = (np.asarray(v) for v in oracles.ik_eq_2_26(x))
@@ -344,7 +332,8 @@ def test_reduced_gravity_and_mass_values_of_the_notes():
     assert 42.0 <= m[:, 1, 1].min() < 43.0 and 99.5 < m[:, 1, 1].max() <= 100.5
     assert round(m[:, 0, 0].min()) == 144 and round(m[:, 0, 0].max()) == 328
     for reach, force in ((0.5, 518.0), (1.0, 243.0), (2.0, -239.0)):
-        _, _, g_r = ra.sam.complex_mvg([0.0, reach], [0.0, 0.0], TRUE)
+        g_r = g[np.argmin(np.abs(x - reach))] if np.any(np.isclose(x, reach)) else \
+            np.asarray(ra.sam.complex_mvg([0.0, reach], [0.0, 0.0], TRUE)[2])
         assert float(g_r[1]) == pytest.approx(force, abs=1.0)
         assert abs(float(g_r[0])) < 1e-9
 

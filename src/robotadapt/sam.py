@@ -89,9 +89,9 @@ def resolve_parameters(params: Mapping[str, float]) -> dict[str, float]:
     for name, value in resolved.items():
         if isinstance(value, (int, float, np.floating, np.integer)):
             if not np.isfinite(value):
-                raise ModelError(f"SAM parameter {name} must be finite, got {value!r}")
+                raise ModelError(f"SAM parameter {name} must be finite, got {float(value)!r}")
             if (name.startswith("m") or name.startswith("I")) and value < 0:
-                raise ModelError(f"SAM parameter {name} must be >= 0, got {value!r}")
+                raise ModelError(f"SAM parameter {name} must be >= 0, got {float(value)!r}")
     return resolved
 
 

@@ -95,12 +95,12 @@ class AbstractController(eqx.Module):
 
 
 def as_gain_vector(value, n: int, name: str):
-    """A per-coordinate gain as a float array of shape ``(n,)`` (a scalar is repeated)."""
+    """A per-coordinate gain as a float array of shape ``(n,)`` (a scalar or 1-vector is repeated)."""
     from ..errors import ModelError
 
     array = jnp.asarray(value, dtype=float)
-    if array.ndim == 0:
-        return jnp.full((n,), array)
+    if array.ndim == 0 or array.shape == (1,):
+        return jnp.full((n,), array.reshape(()))
     if array.shape != (n,):
         raise ModelError(f"{name} must be a scalar or have shape ({n},), got shape {array.shape}")
     return array

@@ -99,7 +99,7 @@ def body_from_inertial_vector(pi):
     mass = pi[0]
     if mass <= 0.0:
         raise ModelError(
-            f"the COM of a body with mass {mass!r} kg is undefined; give a positive mass"
+            f"the COM of a body with mass {float(mass)!r} kg is undefined; give a positive mass"
         )
     com = pi[1:4] / mass
     origin_inertia = inertia_matrix(pi)

@@ -15,17 +15,21 @@ One ``lax.scan`` step per controller sample:
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ..control.base import AbstractController, Measurement, Setpoint
-from ..dynamics.terms import forward_dynamics
+from ..dynamics.linalg import solve_spd
+from ..dynamics.terms import bias_vector, mass_matrix
 from ..errors import ModelError
 from ..model.base import AbstractModel
 from .events import MeasurementNoise, ParameterSchedule
 from .result import SimulationResult
+from .scalarize import scalarize
 
 ACCELERATION_SENSORS = ("ideal", "filtered")
 
@@ -49,6 +53,8 @@ class SensorOptions(eqx.Module):
 class _Carry(eqx.Module):
     q: jax.Array
     qd: jax.Array
+    inertia: jax.Array
+    bias: jax.Array
     qdd_sensed: jax.Array
     qd_measured_previous: jax.Array
     controller_state: object
@@ -58,92 +64,221 @@ class _Carry(eqx.Module):
     failure_qd: jax.Array
 
 
-def _rk4(plant, params, q, qd, tau, dt, substeps):
-    """Integrate ``(q, qd)`` over ``dt`` with the force ``tau`` held; returns the state and ``qdd`` at the start."""
-    h = dt / substeps
+class _Step(eqx.Module):
+    """Inputs of one sample: its index, time, the next sample's time, the setpoint, the noise key."""
 
-    def derivative(position, velocity):
-        return velocity, forward_dynamics(plant, position, velocity, tau, params)
+    index: jax.Array
+    t: jax.Array
+    t_next: jax.Array
+    setpoint: Setpoint
+    key: jax.Array | None
 
-    def substep(state, _):
-        position, velocity = state
-        k1q, k1v = derivative(position, velocity)
-        k2q, k2v = derivative(position + 0.5 * h * k1q, velocity + 0.5 * h * k1v)
-        k3q, k3v = derivative(position + 0.5 * h * k2q, velocity + 0.5 * h * k2v)
-        k4q, k4v = derivative(position + h * k3q, velocity + h * k3v)
-        position = position + h / 6.0 * (k1q + 2 * k2q + 2 * k3q + k4q)
-        velocity = velocity + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
-        return (position, velocity), k1v
 
-    (q, qd), accelerations = jax.lax.scan(substep, (q, qd), None, length=substeps)
-    return q, qd, accelerations[0]
+class _Parts(eqx.Module):
+    """Everything of a run that is not per-sample: the pieces :func:`prepare` validated."""
+
+    plant: AbstractModel
+    controller: AbstractController
+    schedule: ParameterSchedule
+    noise: MeasurementNoise | None
+    sensor: SensorOptions
+    torque_limit: jax.Array
+    divergence_bound: jax.Array
+    dt: jax.Array
+
+
+def _parameters_at(schedule, t):
+    """:meth:`ParameterSchedule.at` as a chain of selects (no search loop or gather in the compiled step)."""
+    params = schedule.values[0]
+    for event in range(schedule.times.shape[0]):
+        params = jnp.where(t >= schedule.times[event], schedule.values[event + 1], params)
+    return params
+
+
+def _plant_terms(plant, params, q, qd):
+    """The plant's ``M(q)`` and ``V(q, qd) + G(q)``: what every acceleration at ``(q, qd)`` needs."""
+    return mass_matrix(plant, q, params), bias_vector(plant, q, qd, params)
+
+
+def _rk4(plant, params, q, qd, tau, k1, h, substeps):
+    """Classical RK4 over ``substeps`` steps of ``h`` (s) with the generalized force ``tau`` held.
+
+    ``k1`` is the first stage's acceleration, already known from the previous sample's end
+    state; every other stage evaluates the plant's mass matrix and bias.
+    """
+
+    def accelerations(position, velocity):
+        inertia, bias = _plant_terms(plant, params, position, velocity)
+        return solve_spd(inertia, tau - bias)
+
+    for substep in range(substeps):
+        a1 = k1 if substep == 0 else accelerations(q, qd)
+        q2 = qd + 0.5 * h * a1
+        a2 = accelerations(q + 0.5 * h * qd, qd + 0.5 * h * a1)
+        q3, a3 = qd + 0.5 * h * a2, accelerations(q + 0.5 * h * q2, qd + 0.5 * h * a2)
+        q4, a4 = qd + h * a3, accelerations(q + h * q3, qd + h * a3)
+        q, qd = (q + h / 6.0 * (qd + 2 * q2 + 2 * q3 + q4),
+                 qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
+    return q, qd
+
+
+def _step(parts, substeps, carry, inputs):
+    """One controller sample of the closed loop (see the module docstring)."""
+    plant, controller, sensor, dt = parts.plant, parts.controller, parts.sensor, parts.dt
+    t, setpoint = inputs.t, inputs.setpoint
+    params = _parameters_at(parts.schedule, t)
+    if parts.noise is None:
+        q_measured, qd_measured = carry.q, carry.qd
+    else:
+        q_measured, qd_measured = parts.noise.apply(inputs.key, carry.q, carry.qd)
+    if sensor.acceleration == "ideal":
+        qdd_measured = carry.qdd_sensed
+    else:
+        raw = (qd_measured - carry.qd_measured_previous) / dt
+        qdd_measured = carry.qdd_sensed + dt / (sensor.time_constant + dt) * (raw - carry.qdd_sensed)
+    measurement = Measurement(q_measured, qd_measured, qdd_measured)
+    tau, controller_state = controller(t, measurement, setpoint, carry.controller_state, dt)
+    tau = jnp.clip(tau, -parts.torque_limit, parts.torque_limit)
+    qdd_start = solve_spd(carry.inertia, tau - carry.bias)
+    q, qd = _rk4(plant, params, carry.q, carry.qd, tau, qdd_start, dt / substeps, substeps)
+    # The end state's M and bias, under the parameters in force at the next sample, serve both
+    # the ideal acceleration sensor and the next sample's first RK4 stage.
+    inertia, bias = _plant_terms(plant, _parameters_at(parts.schedule, inputs.t_next), q, qd)
+    if sensor.acceleration == "ideal":
+        qdd_sensed = solve_spd(inertia, tau - bias)
+    else:
+        qdd_sensed = qdd_measured
+
+    bound = parts.divergence_bound
+    code = jnp.where(~jnp.all(jnp.isfinite(tau)), 4,
+                     jnp.where(~(jnp.all(jnp.isfinite(q)) & jnp.all(jnp.isfinite(qd))), 1,
+                               jnp.where(~(plant.validity_margin(q) > 0), 2,
+                                         jnp.where(jnp.any(jnp.abs(q) > bound) | jnp.any(jnp.abs(qd) > bound), 3, 0))))
+    running = carry.status == 0
+    failing = running & (code != 0)
+    advance = running & (code == 0)
+
+    def keep(new, old):
+        return jax.tree.map(lambda a, b: jnp.where(advance, a, b), new, old)
+
+    new_carry = _Carry(
+        q=keep(q, carry.q), qd=keep(qd, carry.qd), inertia=keep(inertia, carry.inertia), bias=keep(bias, carry.bias),
+        qdd_sensed=keep(qdd_sensed, carry.qdd_sensed),
+        qd_measured_previous=keep(qd_measured, carry.qd_measured_previous),
+        controller_state=keep(controller_state, carry.controller_state),
+        status=jnp.where(failing, code, carry.status),
+        failure_time=jnp.where(failing, t + dt, carry.failure_time),
+        failure_q=jnp.where(failing, q, carry.failure_q),
+        failure_qd=jnp.where(failing, qd, carry.failure_qd),
+    )
+    record = (carry.q, carry.qd, jnp.where(running, qdd_start, 0.0 * qdd_start),
+              jnp.where(running, tau, 0.0 * tau), controller.parameter_estimate(carry.controller_state))
+    return new_carry, record
+
+
+def _initial_carry(parts, reference):
+    q0, qd0, qdd0 = reference.q[0], reference.qd[0], reference.qdd[0]
+    inertia, bias = _plant_terms(parts.plant, _parameters_at(parts.schedule, reference.t[0]), q0, qd0)
+    n = q0.shape[0]
+    state = parts.controller.init(Measurement(q0, qd0, qdd0), Setpoint(q0, qd0, qdd0))
+    return _Carry(q=q0, qd=qd0, inertia=inertia, bias=bias, qdd_sensed=qdd0, qd_measured_previous=qd0,
+                  controller_state=state, status=jnp.asarray(0), failure_time=jnp.asarray(jnp.nan),
+                  failure_q=jnp.full((n,), jnp.nan), failure_qd=jnp.full((n,), jnp.nan))
+
+
+def _columns(tree):
+    """Split the array leaves of a per-sample tree (leading axis = sample) into ``(N,)`` columns."""
+    leaves, treedef = jax.tree.flatten(tree)
+    shapes = [leaf.shape[1:] for leaf in leaves]
+    columns = tuple(leaf.reshape(leaf.shape[0], -1)[:, i] for leaf in leaves for i in range(math.prod(leaf.shape[1:])))
+    return columns, (treedef, shapes)
+
+
+def _scalars(tree):
+    leaves, treedef = jax.tree.flatten(tree)
+    flat = tuple(leaf.reshape(-1)[i] for leaf in leaves for i in range(math.prod(leaf.shape)))
+    return flat, (treedef, [leaf.shape for leaf in leaves], [leaf.dtype for leaf in leaves])
+
+
+def _objects(scalars, shapes):
+    """Object arrays of the given shapes from a flat tuple of scalars."""
+    arrays, position = [], 0
+    for shape in shapes:
+        size = math.prod(shape)
+        block = np.empty(size, dtype=object)
+        for i in range(size):
+            block[i] = scalars[position + i]
+        arrays.append(block.reshape(shape))
+        position += size
+    return arrays
+
+
+def _flat(arrays):
+    """The scalars of a list of object arrays, in order."""
+    return tuple(x for array in arrays for x in array.reshape(-1))
+
+
+def _scan(parts, carry, inputs, substeps, layout):
+    """``lax.scan`` of :func:`_step`: on stacked arrays, or element by element (the default)."""
+    if layout == "stacked":
+        return jax.lax.scan(lambda c, x: _step(parts, substeps, c, x), carry, inputs)
+    dynamic, static = eqx.partition(parts, eqx.is_array)
+
+    def step(dynamic, carry, x):
+        return _step(eqx.combine(dynamic, static), substeps, carry, x)
+
+    first_input = jax.tree.map(lambda leaf: leaf[0], inputs)
+    scalar_step = scalarize(step, dynamic, carry, first_input)
+    dynamic_scalars = jax.tree.map(lambda leaf: _objects(_scalars(leaf)[0], [leaf.shape])[0], dynamic)
+    carry_flat, (carry_def, carry_shapes, carry_dtypes) = _scalars(carry)
+    input_columns, (input_def, input_shapes) = _columns(inputs)
+    record_shape = jax.eval_shape(step, dynamic, carry, first_input)[1]
+    record_leaves, record_def = jax.tree.flatten(record_shape)
+
+    def body(flat_carry, flat_input):
+        carry_objects = jax.tree.unflatten(carry_def, _objects(flat_carry, carry_shapes))
+        input_objects = jax.tree.unflatten(input_def, _objects(flat_input, input_shapes))
+        new_carry, record = scalar_step(dynamic_scalars, carry_objects, input_objects)
+        new_flat = _flat(jax.tree.leaves(new_carry, is_leaf=_is_objects))
+        new_flat = tuple(jnp.asarray(x, dtype=dtype) for x, dtype in
+                         zip(new_flat, [d for d, shape in zip(carry_dtypes, carry_shapes) for _ in range(math.prod(shape))]))
+        record_flat = tuple(jnp.asarray(x, dtype=leaf.dtype) for leaf, array in
+                            zip(record_leaves, jax.tree.leaves(record, is_leaf=_is_objects)) for x in array.reshape(-1))
+        return new_flat, record_flat
+
+    final_flat, record_columns = jax.lax.scan(body, carry_flat, input_columns)
+    final_leaves, position = [], 0
+    for shape, dtype in zip(carry_shapes, carry_dtypes):
+        size = math.prod(shape)
+        final_leaves.append(jnp.stack(final_flat[position:position + size]).reshape(shape) if size else
+                            jnp.zeros(shape, dtype))
+        position += size
+    records, position = [], 0
+    for leaf in record_leaves:
+        size = math.prod(leaf.shape)
+        columns = record_columns[position:position + size]
+        records.append(jnp.stack(columns, axis=-1).reshape((-1,) + leaf.shape))
+        position += size
+    return jax.tree.unflatten(carry_def, final_leaves), jax.tree.unflatten(record_def, records)
+
+
+def _is_objects(x):
+    return isinstance(x, np.ndarray) and x.dtype == object
 
 
 @eqx.filter_jit
-def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps):
-    dt = reference.t[1] - reference.t[0]
-    q0, qd0 = reference.q[0], reference.qd[0]
-    first = Setpoint(reference.q[0], reference.qd[0], reference.qdd[0])
-    n = q0.shape[0]
-    carry = _Carry(
-        q=q0, qd=qd0, qdd_sensed=reference.qdd[0], qd_measured_previous=qd0,
-        controller_state=controller.init(Measurement(q0, qd0, reference.qdd[0]), first),
-        status=jnp.asarray(0), failure_time=jnp.asarray(jnp.nan),
-        failure_q=jnp.full((n,), jnp.nan), failure_qd=jnp.full((n,), jnp.nan),
-    )
-
-    def step(carry, inputs):
-        index, t, setpoint = inputs
-        params = schedule.at(t)
-        if noise is None:
-            q_measured, qd_measured = carry.q, carry.qd
-        else:
-            q_measured, qd_measured = noise.apply(jax.random.fold_in(key, index), carry.q, carry.qd)
-        if sensor.acceleration == "ideal":
-            qdd_measured = carry.qdd_sensed
-        else:
-            raw = (qd_measured - carry.qd_measured_previous) / dt
-            qdd_measured = carry.qdd_sensed + dt / (sensor.time_constant + dt) * (raw - carry.qdd_sensed)
-        measurement = Measurement(q_measured, qd_measured, qdd_measured)
-        tau, controller_state = controller(t, measurement, setpoint, carry.controller_state, dt)
-        tau = jnp.clip(tau, -torque_limit, torque_limit)
-        q, qd, qdd_start = _rk4(plant, params, carry.q, carry.qd, tau, dt, substeps)
-        if sensor.acceleration == "ideal":
-            qdd_sensed = forward_dynamics(plant, q, qd, tau, params)
-        else:
-            qdd_sensed = qdd_measured
-
-        state_finite = jnp.all(jnp.isfinite(q)) & jnp.all(jnp.isfinite(qd))
-        code = jnp.select(
-            [~jnp.all(jnp.isfinite(tau)), ~state_finite, ~(plant.validity_margin(q) > 0),
-             jnp.any(jnp.abs(q) > divergence_bound) | jnp.any(jnp.abs(qd) > divergence_bound)],
-            [4, 1, 2, 3], default=0,
-        )
-        running = carry.status == 0
-        failing = running & (code != 0)
-        advance = running & (code == 0)
-
-        def keep(new, old):
-            return jax.tree.map(lambda a, b: jnp.where(advance, a, b), new, old)
-
-        new_carry = _Carry(
-            q=keep(q, carry.q), qd=keep(qd, carry.qd), qdd_sensed=keep(qdd_sensed, carry.qdd_sensed),
-            qd_measured_previous=keep(qd_measured, carry.qd_measured_previous),
-            controller_state=keep(controller_state, carry.controller_state),
-            status=jnp.where(failing, code, carry.status),
-            failure_time=jnp.where(failing, t + dt, carry.failure_time),
-            failure_q=jnp.where(failing, q, carry.failure_q),
-            failure_qd=jnp.where(failing, qd, carry.failure_qd),
-        )
-        record = (carry.q, carry.qd, jnp.where(running, qdd_start, 0.0 * qdd_start),
-                  jnp.where(running, tau, 0.0 * tau), controller.parameter_estimate(carry.controller_state))
-        return new_carry, record
-
-    setpoints = Setpoint(reference.q, reference.qd, reference.qdd)
-    inputs = (jnp.arange(reference.t.shape[0]), reference.t, setpoints)
-    final, (q, qd, qdd, tau, estimates) = jax.lax.scan(step, carry, inputs)
+def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps,
+              layout="scalar"):
+    t = reference.t
+    dt = t[1] - t[0]
+    parts = _Parts(plant, controller, schedule, noise, sensor, torque_limit, divergence_bound, dt)
+    n_samples = t.shape[0]
+    keys = None if noise is None else jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n_samples))
+    inputs = _Step(index=jnp.arange(n_samples), t=t, t_next=jnp.concatenate([t[1:], t[-1:] + dt]),
+                   setpoint=Setpoint(reference.q, reference.qd, reference.qdd), key=keys)
+    final, (q, qd, qdd, tau, estimates) = _scan(parts, _initial_carry(parts, reference), inputs, substeps, layout)
     return SimulationResult(
-        t=reference.t, q=q, qd=qd, qdd=qdd, q_desired=reference.q, qd_desired=reference.qd,
+        t=t, q=q, qd=qd, qdd=qdd, q_desired=reference.q, qd_desired=reference.qd,
         qdd_desired=reference.qdd, tau=tau, estimates=estimates, status=final.status,
         failure_time=final.failure_time, failure_q=final.failure_q, failure_qd=final.failure_qd,
         coordinate_names=plant.coordinate_names, parameter_names=controller.model.parameter_names,

@@ -1,0 +1,55 @@
+"""Scenario files: a typed schema, TOML loading and validation, and the built-in thesis scenarios.
+
+* :func:`load` -- a built-in name (:func:`builtin_names`) or a TOML path -> :class:`Scenario`
+  or :class:`Suite`, validated before anything runs; :func:`loads` from text.
+* :func:`to_toml` -- the resolved scenario as TOML (what ``robotadapt show`` prints); it
+  loads back to an equal scenario.
+* :func:`parse_override` / :func:`apply_overrides` -- ``key.path=value`` overrides (the CLI's
+  ``--set``, ``--duration``).
+
+The format is documented with an annotated example in ``docs/scenarios.md``.
+"""
+
+from .loading import (
+    BUILTIN_DIR,
+    apply_overrides,
+    builtin_names,
+    load,
+    loads,
+    locate,
+    merge,
+    parse,
+    parse_override,
+    to_toml,
+)
+from .schema import (
+    CONTROLLER_KINDS,
+    CONTROLLER_MODELS,
+    PARAMETER_SETS,
+    PLANT_MODELS,
+    REFERENCE_KINDS,
+    AdaptationSpec,
+    AnalysisSpec,
+    ComparisonSpec,
+    ControllerSpec,
+    EventSpec,
+    GainSpec,
+    NoiseSpec,
+    OutputSpec,
+    PlantSpec,
+    Push,
+    ReferenceSpec,
+    Scenario,
+    SimulationSpec,
+    Suite,
+    controller_parameter_names,
+    parse_scenario,
+)
+
+__all__ = [
+    "BUILTIN_DIR", "CONTROLLER_KINDS", "CONTROLLER_MODELS", "PARAMETER_SETS", "PLANT_MODELS", "REFERENCE_KINDS",
+    "AdaptationSpec", "AnalysisSpec", "ComparisonSpec", "ControllerSpec", "EventSpec", "GainSpec", "NoiseSpec",
+    "OutputSpec", "PlantSpec", "Push", "ReferenceSpec", "Scenario", "SimulationSpec", "Suite", "apply_overrides",
+    "builtin_names", "controller_parameter_names", "load", "loads", "locate", "merge", "parse", "parse_override",
+    "parse_scenario", "to_toml",
+]

@@ -1,0 +1,838 @@
+"""The typed scenario schema: plain frozen records, validated from parsed TOML before anything runs.
+
+A scenario file (see ``docs/scenarios.md``) has the tables ``[scenario]``, ``[plant]``,
+``[reference]``, ``[simulation]``, ``[noise]``, ``[[events]]``, ``[[controllers]]``,
+``[outputs]``, ``[analysis]`` (and ``[comparison]`` for a model comparison); a suite file
+has only ``[suite]``. :func:`parse` turns the parsed data into a :class:`Scenario` or
+:class:`Suite`; every record has ``to_dict()``, whose output parses back to an equal record
+(that is what ``robotadapt show`` prints and what the runner stores as ``resolved.json``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from .. import sam
+from ..control.gains import design_pd_gains, require_spr
+from ..errors import ConfigError, ModelError
+from ..reference import SAM_WORKSPACE, THESIS_FORCE_GAIN, THESIS_PUSHES, THESIS_START, PUSH_SHAPES
+from ._reader import _MISSING, Reader
+
+PARAMETER_SETS = MappingProxyType({
+    "table-4.1-true": sam.TABLE_4_1_TRUE,
+    "table-4.1-estimated": sam.TABLE_4_1_ESTIMATED,
+    "table-4.2-estimated": sam.TABLE_4_2_ESTIMATED,
+})
+"""Named SAM parameter sets (thesis Tables 4.1 and 4.2)."""
+
+PLANT_MODELS = ("sam-complex", "sam-simple")
+"""``sam-complex``: the 3R SAM constrained to fixed height (the "true" plant); ``sam-simple``: the RP model."""
+CONTROLLER_MODELS = ("sam-simple", "sam-simple-augmented")
+"""``sam-simple``: eq 3.28/3.29; ``sam-simple-augmented``: plus the adaptive gravity column ``theta_g f_A(x)``."""
+CONTROLLER_KINDS = ("computed_torque", "spong_ortega", "craig", "slotine_li")
+"""Control laws: computed torque (eqs 3.1-3.3), the thesis's law (eqs 3.21-3.27), Craig's, Slotine-Li."""
+ADAPTIVE_KINDS = ("spong_ortega", "craig", "slotine_li")
+GRAVITY_MODES = ("as-derived", "balanced")
+"""Plant gravity: ``as-derived`` (the 3R arm's own gravity) or ``balanced`` (counterweighted, ``G = 0``)."""
+CONTROLLER_GRAVITY_MODES = ("as-plant",) + GRAVITY_MODES
+REFERENCE_KINDS = ("operator-force", "sinusoids")
+EVENT_KINDS = ("payload",)
+SCENARIO_KINDS = ("simulation", "model-comparison")
+TIMESERIES_FORMATS = ("csv", "netcdf")
+INTEGRATORS = ("rk4",)
+ACCELERATION_SENSORS = ("ideal", "filtered")
+REGRESSOR_SIGNALS = ("measured", "desired")
+BRANCHES = tuple(sam.BRANCHES)
+GAIN_SPEC_KEYS = ("damping_ratio", "settling_time", "natural_frequency", "natural_frequency_hz")
+SETTLING_RULES = ("envelope", "exact", "simple")
+GRAVITY_PARAMETER = "theta_g"
+N_COORDINATES = 2  # both SAM models are in (theta1, x)
+
+
+def controller_parameter_names(model: str) -> tuple[str, ...]:
+    """Parameter names of a controller model, in the order of its parameter vector.
+
+    Examples
+    --------
+    >>> controller_parameter_names("sam-simple-augmented")
+    ('Izz1+Iyy2', 'm1*Lc1^2', 'm2', 'm3', 'theta_g')
+    """
+    names = tuple(sam.SIMPLE_PARAMETER_NAMES)
+    return names + (GRAVITY_PARAMETER,) if model == "sam-simple-augmented" else names
+
+
+def _prefixed(error: Exception, reader: Reader, key: str | None) -> ConfigError:
+    where = reader.key_path(key) if key else (reader.path or "the file")
+    return ConfigError(f"{reader.source}: {where}: {error}")
+
+
+def _floats(values) -> list:
+    return [float(v) for v in values]
+
+
+# ------------------------------------------------------------------------------------------
+# records
+
+
+def _parameters(reader: Reader, default_set: str | None):
+    """``parameter_set`` (a named set) and ``parameters`` (overrides, or a complete inline set)."""
+    name = reader.string("parameter_set", tuple(PARAMETER_SETS), default=default_set)
+    inline = reader.table("parameters")
+    values = dict(PARAMETER_SETS[name]) if name is not None else {}
+    if inline is not None:
+        for key in list(inline.data):
+            values[key] = inline.number(key, unit="SI")
+        inline.finish()
+    try:
+        resolved = sam.resolve_parameters(values)
+    except ModelError as error:
+        raise _prefixed(error, reader, "parameters" if inline is not None else "parameter_set") from None
+    order = sam.REQUIRED_PARAMETERS + sam.OPTIONAL_PARAMETERS
+    return name, MappingProxyType({key: float(resolved[key]) for key in order})
+
+
+def _parameters_dict(parameter_set, parameters) -> dict:
+    data = {} if parameter_set is None else {"parameter_set": parameter_set}
+    data["parameters"] = {key: float(value) for key, value in parameters.items()}
+    return data
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """The plant: a SAM model with its parameters, geometry and gravity.
+
+    Attributes
+    ----------
+    model : {"sam-complex", "sam-simple"}
+    parameter_set : str or None
+        Named set the parameters start from (``PARAMETER_SETS``).
+    parameters : mapping
+        All SAM parameters (kg, m, kg m^2), optional inertias filled with 0.
+    R, Z : float
+        Link length ``L1 = L2`` of the 3R model and the hand's depth below the shoulder (m).
+    branch : {"elbow_up", "elbow_down"}
+    gravity : {"as-derived", "balanced"}
+        ``balanced`` simulates the counterweighted arm: gravity is switched off (``G = 0``).
+    g : float
+        Gravitational acceleration of the as-derived plant (m/s^2).
+    """
+
+    model: str
+    parameter_set: str | None
+    parameters: Mapping[str, float]
+    R: float
+    Z: float
+    branch: str
+    gravity: str
+    g: float
+
+    @property
+    def effective_g(self) -> float:
+        """The gravity the plant is simulated with: ``g``, or 0 when ``balanced`` (m/s^2)."""
+        return 0.0 if self.gravity == "balanced" else self.g
+
+    def to_dict(self) -> dict:
+        return {"model": self.model, **_parameters_dict(self.parameter_set, self.parameters), "R": self.R,
+                "Z": self.Z, "branch": self.branch, "gravity": self.gravity, "g": self.g}
+
+
+def _plant(reader: Reader) -> PlantSpec:
+    model = reader.string("model", PLANT_MODELS, default="sam-complex")
+    parameter_set, parameters = _parameters(reader, "table-4.1-true")
+    spec = PlantSpec(
+        model=model, parameter_set=parameter_set, parameters=parameters,
+        R=reader.number("R", sam.R_DEFAULT, positive=True, unit="m"),
+        Z=reader.number("Z", sam.Z_DEFAULT, positive=True, unit="m"),
+        branch=reader.string("branch", BRANCHES, default="elbow_up"),
+        gravity=reader.string("gravity", GRAVITY_MODES, default="as-derived"),
+        g=reader.number("g", sam.G_DEFAULT, nonnegative=True, unit="m/s^2"),
+    )
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class Push:
+    """One operator push: start (s), duration (s), peak handle force ``(f_x, f_y)`` (N)."""
+
+    start: float
+    duration: float
+    force: tuple[float, float]
+
+    def to_dict(self) -> dict:
+        return {"start": self.start, "duration": self.duration, "force": _floats(self.force)}
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """The desired trajectory.
+
+    ``kind = "operator-force"``: the handle-force admittance of thesis eqs 4.1-4.6
+    (:func:`robotadapt.reference.sam_admittance`) driven by bell-shaped ``pushes``; fields
+    ``pushes, shape, k_f (m/(N s)), start (theta1 rad, x m), x_range (m), filter_bandwidth
+    (rad/s), admittance_mass (kg)``. ``kind = "sinusoids"``: ``amplitude, frequency (Hz),
+    phase (rad), offset`` per coordinate (:func:`robotadapt.reference.sinusoids`).
+    """
+
+    kind: str
+    pushes: tuple[Push, ...] = ()
+    shape: str = "minimum_jerk"
+    k_f: float = THESIS_FORCE_GAIN
+    start: tuple[float, float] = THESIS_START
+    x_range: tuple[float, float] | None = SAM_WORKSPACE
+    filter_bandwidth: float | None = None
+    admittance_mass: float | None = None
+    amplitude: tuple = ()
+    frequency: tuple = ()
+    phase: tuple = ()
+    offset: tuple = ()
+
+    def x_span(self) -> tuple[float, float]:
+        """The interval of ``x`` (m) the reference is meant to stay in (checked against the plant's reach)."""
+        if self.kind == "operator-force":
+            if self.x_range is not None:
+                return self.x_range
+            return (self.start[1], self.start[1])
+        amplitude = np.abs(np.asarray(self.amplitude)).reshape(-1, N_COORDINATES)[:, 1].sum()
+        return (self.offset[1] - amplitude, self.offset[1] + amplitude)
+
+    def to_dict(self) -> dict:
+        if self.kind == "operator-force":
+            data = {"kind": self.kind, "pushes": [p.to_dict() for p in self.pushes], "shape": self.shape,
+                    "k_f": self.k_f, "start": _floats(self.start)}
+            if self.x_range is not None:
+                data["x_range"] = _floats(self.x_range)
+            for key in ("filter_bandwidth", "admittance_mass"):
+                if getattr(self, key) is not None:
+                    data[key] = getattr(self, key)
+            return data
+        return {"kind": self.kind, "amplitude": [_floats(row) for row in self.amplitude],
+                "frequency": [_floats(row) for row in self.frequency],
+                "phase": [_floats(row) for row in self.phase], "offset": _floats(self.offset)}
+
+
+def _harmonics(reader: Reader, key: str, default, *, nonnegative=False):
+    """``(K, 2)`` numbers: one row per harmonic; a flat pair is one harmonic."""
+    value = reader.raw(key, default)
+    expected = "a pair [theta1, x] of numbers or an array of such pairs (one per harmonic)"
+    rows = value if isinstance(value, list) and value and isinstance(value[0], list) else [value]
+    result = []
+    for index, row in enumerate(rows):
+        if not isinstance(row, list) or len(row) != N_COORDINATES:
+            raise reader.error(key, expected, value)
+        result.append(tuple(reader.check_number(f"{key}[{index}]", item, nonnegative=nonnegative) for item in row))
+    return tuple(result)
+
+
+def _reference(reader: Reader) -> ReferenceSpec:
+    kind = reader.string("kind", REFERENCE_KINDS)
+    if kind == "operator-force":
+        raw = reader.raw("pushes", "thesis")
+        if raw == "thesis":
+            pushes = tuple(Push(float(s), float(d), (float(f[0]), float(f[1]))) for s, d, f in THESIS_PUSHES)
+        elif isinstance(raw, str):
+            raise reader.error("pushes", '"thesis" or an array of tables [[reference.pushes]]', raw)
+        else:
+            pushes = []
+            for push in reader.tables("pushes"):
+                pushes.append(Push(push.number("start", nonnegative=True, unit="s"),
+                                   push.number("duration", positive=True, unit="s"),
+                                   push.numbers("force", N_COORDINATES, scalar_ok=False, unit="N")))
+                push.finish()
+            if not pushes:
+                raise reader.error("pushes", "at least one push", raw)
+            pushes = tuple(pushes)
+        x_range = reader.numbers("x_range", N_COORDINATES, default=SAM_WORKSPACE, scalar_ok=False, unit="m")
+        if x_range is not None and not 0 < x_range[0] < x_range[1]:
+            raise reader.error("x_range", "[x_min, x_max] with 0 < x_min < x_max (m)", list(x_range))
+        start = reader.numbers("start", N_COORDINATES, default=THESIS_START, scalar_ok=False, unit="rad, m")
+        if x_range is not None and not x_range[0] <= start[1] <= x_range[1]:
+            raise reader.error("start", f"a start x inside x_range = {list(x_range)} m", list(start))
+        spec = ReferenceSpec(
+            kind=kind, pushes=pushes, shape=reader.string("shape", PUSH_SHAPES, default="minimum_jerk"),
+            k_f=reader.number("k_f", THESIS_FORCE_GAIN, positive=True, unit="m/(N s)"), start=tuple(start),
+            x_range=None if x_range is None else tuple(x_range),
+            filter_bandwidth=reader.number("filter_bandwidth", None, positive=True, unit="rad/s"),
+            admittance_mass=reader.number("admittance_mass", None, positive=True, unit="kg"),
+        )
+    else:
+        amplitude = _harmonics(reader, "amplitude", _MISSING)
+        frequency = _harmonics(reader, "frequency", _MISSING, nonnegative=True)
+        phase = _harmonics(reader, "phase", [0.0, 0.0])
+        if len(frequency) != len(amplitude):
+            raise reader.error("frequency", f"{len(amplitude)} pair(s), one per harmonic of amplitude",
+                               [list(f) for f in frequency])
+        if len(phase) not in (1, len(amplitude)):
+            raise reader.error("phase", f"1 or {len(amplitude)} pair(s)", [list(p) for p in phase])
+        if len(phase) != len(amplitude):
+            phase = phase * len(amplitude)
+        offset = reader.numbers("offset", N_COORDINATES, scalar_ok=False, unit="rad, m")
+        spec = ReferenceSpec(kind=kind, amplitude=amplitude, frequency=frequency, phase=phase, offset=tuple(offset),
+                             x_range=None)
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class SimulationSpec:
+    """Run length, controller sample period and integration.
+
+    ``duration`` and ``dt`` in s (``duration`` a whole number of ``dt``); ``integrator`` is
+    classical RK4 with ``substeps`` steps per sample; ``acceleration`` is the sensor stage's
+    acceleration signal (``ideal`` or ``filtered`` with ``acceleration_time_constant`` s);
+    ``torque_limit`` (N m, N) per coordinate or ``None``; ``divergence_bound`` on ``|q|, |qd|``.
+    """
+
+    duration: float = 10.0
+    dt: float = 1e-3
+    integrator: str = "rk4"
+    substeps: int = 4
+    acceleration: str = "ideal"
+    acceleration_time_constant: float = 0.01
+    torque_limit: tuple[float, float] | None = None
+    divergence_bound: float = 1e6
+
+    def to_dict(self) -> dict:
+        data = {"duration": self.duration, "dt": self.dt, "integrator": self.integrator, "substeps": self.substeps,
+                "acceleration": self.acceleration, "acceleration_time_constant": self.acceleration_time_constant,
+                "divergence_bound": self.divergence_bound}
+        if self.torque_limit is not None:
+            data["torque_limit"] = _floats(self.torque_limit)
+        return data
+
+
+def _simulation(reader: Reader | None) -> SimulationSpec:
+    if reader is None:
+        return SimulationSpec()
+    spec = SimulationSpec(
+        duration=reader.number("duration", 10.0, positive=True, unit="s"),
+        dt=reader.number("dt", 1e-3, positive=True, unit="s"),
+        integrator=reader.string("integrator", INTEGRATORS, default="rk4"),
+        substeps=reader.integer("substeps", 4, minimum=1),
+        acceleration=reader.string("acceleration", ACCELERATION_SENSORS, default="ideal"),
+        acceleration_time_constant=reader.number("acceleration_time_constant", 0.01, positive=True, unit="s"),
+        torque_limit=reader.numbers("torque_limit", N_COORDINATES, default=None, positive=True, unit="N m, N"),
+        divergence_bound=reader.number("divergence_bound", 1e6, positive=True),
+    )
+    steps = spec.duration / spec.dt
+    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+        raise reader.error("duration", f"a whole number (>= 1) of sample periods dt = {spec.dt} s", spec.duration)
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Measurement noise: standard deviations of ``q`` and ``qd``, encoder quantum of ``q``, and the seed."""
+
+    q_std: tuple[float, float] = (0.0, 0.0)
+    qd_std: tuple[float, float] = (0.0, 0.0)
+    q_quantum: tuple[float, float] = (0.0, 0.0)
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        return {"q_std": _floats(self.q_std), "qd_std": _floats(self.qd_std), "q_quantum": _floats(self.q_quantum),
+                "seed": self.seed}
+
+
+def _noise(reader: Reader | None) -> NoiseSpec | None:
+    if reader is None:
+        return None
+    zero = (0.0, 0.0)
+    spec = NoiseSpec(
+        q_std=reader.numbers("q_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
+        qd_std=reader.numbers("qd_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad/s, m/s"),
+        q_quantum=reader.numbers("q_quantum", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
+        seed=reader.integer("seed", 0, minimum=0),
+    )
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    """A plant parameter event: ``kind = "payload"``, the payload mass (kg) from ``time`` (s) on."""
+
+    kind: str
+    time: float
+    mass: float
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "time": self.time, "mass": self.mass}
+
+
+def _events(readers: list[Reader], duration: float) -> tuple[EventSpec, ...]:
+    events = []
+    for reader in readers:
+        event = EventSpec(kind=reader.string("kind", EVENT_KINDS, default="payload"),
+                          time=reader.number("time", positive=True, unit="s"),
+                          mass=reader.number("mass", nonnegative=True, unit="kg"))
+        if not event.time < duration:
+            raise reader.error("time", f"a time inside the run (0, {duration}] s (simulation.duration)", event.time)
+        if events and not event.time > events[-1].time:
+            raise reader.error("time", f"a time after the previous event's {events[-1].time} s", event.time)
+        reader.finish()
+        events.append(event)
+    return tuple(events)
+
+
+@dataclass(frozen=True)
+class GainSpec:
+    """Feedback gains per coordinate: ``kp`` (1/s^2) and ``kv`` (1/s), or Slotine-Li's ``lambda_`` and ``kd``.
+
+    ``design`` holds the specification they came from (``damping_ratio``, ``settling_time``,
+    ... as given to :func:`robotadapt.control.design_pd_gains`), or is empty for gains by value.
+    """
+
+    kp: tuple[float, ...] = ()
+    kv: tuple[float, ...] = ()
+    lambda_: tuple[float, ...] = ()
+    kd: tuple[float, ...] = ()
+    design: Mapping = field(default_factory=lambda: MappingProxyType({}))
+
+    def to_dict(self) -> dict:
+        if self.lambda_:
+            return {"lambda": _floats(self.lambda_), "kd": _floats(self.kd)}
+        return {**{key: (_floats(v) if isinstance(v, tuple) else v) for key, v in self.design.items()},
+                "kp": _floats(self.kp), "kv": _floats(self.kv)}
+
+
+def _gains(reader: Reader, kind: str) -> GainSpec:
+    n = N_COORDINATES
+    if kind == "slotine_li":
+        spec = GainSpec(lambda_=reader.numbers("lambda", n, positive=True, unit="1/s"),
+                        kd=reader.numbers("kd", n, positive=True, unit="N s/m, N m s/rad"))
+        reader.finish()
+        return spec
+    design = {}
+    for key in GAIN_SPEC_KEYS:
+        value = reader.numbers(key, n, default=None, positive=True)
+        if value is not None:
+            design[key] = value[0] if len(set(value)) == 1 else value
+    tolerance = reader.number("tolerance", None, positive=True)
+    rule = reader.string("rule", SETTLING_RULES, default=None)
+    kp = reader.numbers("kp", n, default=None, unit="1/s^2")
+    kv = reader.numbers("kv", n, default=None, unit="1/s")
+    reader.finish()
+    if (kp is None) != (kv is None):
+        raise reader.error("kp" if kp is None else "kv", "kp and kv given together (or a specification instead)")
+    for name, values in (("kp", kp), ("kv", kv)):
+        if values is not None and not all(v > 0 for v in values):
+            raise ConfigError(
+                f"{reader.source}: {reader.key_path(name)}: unstable gain pair kp = {list(kp)}, kv = {list(kv)}: "
+                "the error equation e'' + kv e' + kp e = 0 (eq 3.7) is asymptotically stable only for kp > 0 and "
+                "kv > 0; give positive gains, or a specification such as damping_ratio = 0.707, settling_time = 1.0")
+    if design:
+        if tolerance is not None:
+            design["tolerance"] = tolerance
+        if rule is not None:
+            design["rule"] = rule
+        try:
+            designed = design_pd_gains(**design, n_joints=n)
+        except ConfigError as error:
+            raise _prefixed(error, reader, None) from None
+        if kp is not None:
+            for name, given, implied in (("kp", kp, designed.kp), ("kv", kv, designed.kv)):
+                if not np.allclose(given, implied, rtol=1e-6, atol=0.0):
+                    raise reader.error(name, f"the value the specification {design} gives, "
+                                             f"{[round(float(v), 6) for v in implied]} (or drop one of them)",
+                                       list(given))
+        return GainSpec(kp=tuple(float(v) for v in designed.kp), kv=tuple(float(v) for v in designed.kv),
+                        design=MappingProxyType(design))
+    if tolerance is not None or rule is not None:
+        raise reader.error("tolerance" if tolerance is not None else "rule",
+                           "tolerance and rule only together with a specification (damping_ratio, settling_time, ...)")
+    if kp is None:
+        raise reader.error(None, "gains by specification (two of damping_ratio, natural_frequency[_hz], "
+                                 "settling_time) or by value (kp and kv)")
+    return GainSpec(kp=kp, kv=kv)
+
+
+@dataclass(frozen=True)
+class AdaptationSpec:
+    """The adaptation law of an adaptive controller.
+
+    Attributes
+    ----------
+    gamma : tuple of float
+        Diagonal adaptation gains ``Gamma``, one per controller-model parameter.
+    psi : tuple of float
+        Filter corners of ``E1 = Ed + Psi E`` (eq 3.10, 1/s); default ``kv / 2``. Not used by
+        Slotine-Li.
+    lower, upper : tuple of float
+        Parameter bounds (projection); ``-inf``/``inf`` for none.
+    sigma : float
+        sigma-modification leakage (1/s).
+    dead_zone : float
+        No adaptation while ``|E1|`` is below it.
+    regressor_signals : {"measured", "desired"}
+        Motion the regressor is evaluated on.
+    initial_estimate : tuple of float or None
+        ``p_hat(0)``; default the controller model's nominal parameters.
+    """
+
+    gamma: tuple[float, ...]
+    psi: tuple[float, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    sigma: float = 0.0
+    dead_zone: float = 0.0
+    regressor_signals: str = "measured"
+    initial_estimate: tuple[float, ...] | None = None
+
+    def to_dict(self) -> dict:
+        data = {"gamma": _floats(self.gamma), "psi": _floats(self.psi), "lower": _floats(self.lower),
+                "upper": _floats(self.upper), "sigma": self.sigma, "dead_zone": self.dead_zone,
+                "regressor_signals": self.regressor_signals}
+        if self.initial_estimate is not None:
+            data["initial_estimate"] = _floats(self.initial_estimate)
+        return data
+
+
+def _adaptation(reader: Reader, names: tuple[str, ...], gains: GainSpec, kind: str) -> AdaptationSpec:
+    k = len(names)
+    gamma = reader.numbers("gamma", k, positive=True, names=names, scalar_ok=False)
+    if kind == "slotine_li":
+        psi = ()
+        if reader.has("psi"):
+            raise reader.error("psi", "no psi for slotine_li (its sliding surface uses gains.lambda)")
+        reader.raw("psi", None)
+    else:
+        psi = reader.numbers("psi", N_COORDINATES, default=None, unit="1/s")
+        psi = tuple(v / 2.0 for v in gains.kv) if psi is None else psi
+        try:
+            require_spr(gains.kp, gains.kv, psi, joint_names=("theta1", "x"))
+        except ConfigError as error:
+            raise _prefixed(error, reader, "psi") from None
+    lower = reader.numbers("lower", k, default=(-math.inf,) * k, finite=False, names=names)
+    upper = reader.numbers("upper", k, default=(math.inf,) * k, finite=False, names=names)
+    for name, low, high in zip(names, lower, upper):
+        if not low < high:
+            raise reader.error("upper", f"upper > lower for every parameter ({name}: lower = {low})", list(upper))
+    initial = reader.numbers("initial_estimate", k, default=None, names=names, scalar_ok=False)
+    if initial is not None:
+        for name, value, low, high in zip(names, initial, lower, upper):
+            if not low <= value <= high:
+                raise reader.error("initial_estimate", f"{name} inside its bounds [{low}, {high}]", list(initial))
+    spec = AdaptationSpec(
+        gamma=gamma, psi=psi, lower=lower, upper=upper,
+        sigma=reader.number("sigma", 0.0, nonnegative=True, unit="1/s"),
+        dead_zone=reader.number("dead_zone", 0.0, nonnegative=True),
+        regressor_signals=reader.string("regressor_signals", REGRESSOR_SIGNALS, default="measured"),
+        initial_estimate=initial,
+    )
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller to run on the scenario's plant and reference.
+
+    Attributes
+    ----------
+    name : str
+        Run name (unique), e.g. ``"adaptive"``.
+    kind : str
+        One of :data:`CONTROLLER_KINDS`.
+    model : str
+        One of :data:`CONTROLLER_MODELS`.
+    parameter_set, parameters
+        The controller model's nominal SAM parameters (the thesis's ``P_o``).
+    gravity : {"as-derived", "balanced"}
+        What the controller's designer assumes about the arm's gravity (``"as-plant"`` in a
+        file resolves to the plant's). Sets the augmented model's default nominal ``theta_g``.
+    gravity_nominal : float or None
+        Nominal ``theta_g`` (kg m) of the augmented model: by default
+        ``m1 Lc1 + m2 (R - Lc2)`` of the parameters if ``gravity`` is ``as-derived``, else 0.
+    gains : GainSpec
+    adaptation : AdaptationSpec or None
+        Required for adaptive kinds, absent for computed torque.
+    """
+
+    name: str
+    kind: str
+    model: str
+    parameter_set: str | None
+    parameters: Mapping[str, float]
+    gravity: str
+    gravity_nominal: float | None
+    gains: GainSpec
+    adaptation: AdaptationSpec | None
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        return controller_parameter_names(self.model)
+
+    def to_dict(self) -> dict:
+        data = {"name": self.name, "kind": self.kind, "model": self.model,
+                **_parameters_dict(self.parameter_set, self.parameters), "gravity": self.gravity}
+        if self.gravity_nominal is not None:
+            data["gravity_nominal"] = self.gravity_nominal
+        data["gains"] = self.gains.to_dict()
+        if self.adaptation is not None:
+            data["adaptation"] = self.adaptation.to_dict()
+        return data
+
+
+def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
+    from ..study.sam_terms import sam_gravity_parameter
+
+    name = reader.string("name")
+    if not name or any(c in name for c in "/\\ \t\n") or name.startswith("."):
+        raise reader.error("name", "a non-empty run name without spaces or path separators", name)
+    kind = reader.string("kind", CONTROLLER_KINDS)
+    model = reader.string("model", CONTROLLER_MODELS, default="sam-simple")
+    parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.2-estimated")
+    gravity = reader.string("gravity", CONTROLLER_GRAVITY_MODES, default="as-plant")
+    gravity = plant.gravity if gravity == "as-plant" else gravity
+    gravity_nominal = reader.number("gravity_nominal", None, unit="kg m")
+    if model == "sam-simple-augmented":
+        if gravity_nominal is None:
+            gravity_nominal = sam_gravity_parameter(parameters, plant.R) if gravity == "as-derived" else 0.0
+    elif gravity_nominal is not None:
+        raise reader.error("gravity_nominal", 'no gravity_nominal for model "sam-simple" (it has no gravity term); '
+                                              'use model = "sam-simple-augmented"', gravity_nominal)
+    gains_reader = reader.table("gains", required=True)
+    gains = _gains(gains_reader, kind)
+    adaptation_reader = reader.table("adaptation")
+    if kind in ADAPTIVE_KINDS:
+        if adaptation_reader is None:
+            raise reader.error("adaptation", f"an [adaptation] table (gamma, ...) for the adaptive kind {kind!r}")
+        adaptation = _adaptation(adaptation_reader, controller_parameter_names(model), gains, kind)
+    else:
+        if adaptation_reader is not None:
+            raise reader.error("adaptation", f"no [adaptation] table for the non-adaptive kind {kind!r}",
+                               adaptation_reader.data)
+        adaptation = None
+    reader.finish()
+    return ControllerSpec(name=name, kind=kind, model=model, parameter_set=parameter_set, parameters=parameters,
+                          gravity=gravity, gravity_nominal=gravity_nominal, gains=gains, adaptation=adaptation)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """What the runner writes besides ``metrics.json`` and the resolved scenario.
+
+    ``timeseries``: formats of the per-run time series (``csv``, ``netcdf``); ``report``:
+    whether to write the figures and ``report.html`` / ``report.md``.
+    """
+
+    timeseries: tuple[str, ...] = TIMESERIES_FORMATS
+    report: bool = True
+
+    def to_dict(self) -> dict:
+        return {"timeseries": list(self.timeseries), "report": self.report}
+
+
+def _outputs(reader: Reader | None) -> OutputSpec:
+    if reader is None:
+        return OutputSpec()
+    formats = reader.raw("timeseries", list(TIMESERIES_FORMATS))
+    if not isinstance(formats, list) or not all(isinstance(f, str) and f in TIMESERIES_FORMATS for f in formats) \
+            or len(set(formats)) != len(formats):
+        raise reader.error("timeseries", f"an array of distinct formats from {list(TIMESERIES_FORMATS)}", formats)
+    spec = OutputSpec(timeseries=tuple(formats), report=reader.boolean("report", True))
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class AnalysisSpec:
+    """Extra analyses of a scenario.
+
+    ``best_fit``: the least-squares best fit of each adaptive controller's model to the
+    plant along the run (thesis case 1); ``payload_window``: seconds averaged on each side
+    of a payload event for the payload-change estimate.
+    """
+
+    best_fit: bool = False
+    payload_window: float = 0.5
+
+    def to_dict(self) -> dict:
+        return {"best_fit": self.best_fit, "payload_window": self.payload_window}
+
+
+def _analysis(reader: Reader | None) -> AnalysisSpec:
+    if reader is None:
+        return AnalysisSpec()
+    spec = AnalysisSpec(best_fit=reader.boolean("best_fit", False),
+                        payload_window=reader.number("payload_window", 0.5, positive=True, unit="s"))
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class ComparisonSpec:
+    """The model compared with the plant in a ``model-comparison`` scenario (thesis Figure 2.4)."""
+
+    model: str
+    parameter_set: str | None
+    parameters: Mapping[str, float]
+    points: int = 600
+
+    def to_dict(self) -> dict:
+        return {"model": self.model, **_parameters_dict(self.parameter_set, self.parameters), "points": self.points}
+
+
+def _comparison(reader: Reader) -> ComparisonSpec:
+    model = reader.string("model", ("sam-simple",), default="sam-simple")
+    parameter_set, parameters = _parameters(reader, "table-4.1-true")
+    spec = ComparisonSpec(model=model, parameter_set=parameter_set, parameters=parameters,
+                          points=reader.integer("points", 600, minimum=2))
+    reader.finish()
+    return spec
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: one plant, one reference, several controllers compared on them.
+
+    Attributes
+    ----------
+    name, description : str
+    kind : {"simulation", "model-comparison"}
+    thesis_case : int or None
+        The thesis case (1, 2 or 3) it reproduces; selects the claims checked.
+    plant, reference, simulation, noise, events, controllers, outputs, analysis
+        The validated tables (``noise`` is ``None`` without a ``[noise]`` table).
+    comparison : ComparisonSpec or None
+        Only for ``kind = "model-comparison"``.
+    source : str
+        The file or built-in name it was read from.
+    """
+
+    name: str
+    description: str
+    kind: str
+    thesis_case: int | None
+    plant: PlantSpec
+    reference: ReferenceSpec
+    simulation: SimulationSpec
+    noise: NoiseSpec | None
+    events: tuple[EventSpec, ...]
+    controllers: tuple[ControllerSpec, ...]
+    outputs: OutputSpec
+    analysis: AnalysisSpec
+    comparison: ComparisonSpec | None
+    source: str = field(default="", compare=False)
+
+    def to_dict(self) -> dict:
+        """The resolved scenario as plain data (TOML/JSON-ready); :func:`parse` reads it back."""
+        head = {"name": self.name, "description": self.description, "kind": self.kind}
+        if self.thesis_case is not None:
+            head["thesis_case"] = self.thesis_case
+        data = {"scenario": head, "plant": self.plant.to_dict(), "reference": self.reference.to_dict(),
+                "simulation": self.simulation.to_dict()}
+        if self.noise is not None:
+            data["noise"] = self.noise.to_dict()
+        if self.events:
+            data["events"] = [event.to_dict() for event in self.events]
+        if self.controllers:
+            data["controllers"] = [controller.to_dict() for controller in self.controllers]
+        if self.comparison is not None:
+            data["comparison"] = self.comparison.to_dict()
+        data["outputs"] = self.outputs.to_dict()
+        data["analysis"] = self.analysis.to_dict()
+        return data
+
+
+@dataclass(frozen=True)
+class Suite:
+    """Several scenarios run together (e.g. ``thesis``), reported in one report."""
+
+    name: str
+    description: str
+    scenarios: tuple[Scenario, ...]
+    source: str = field(default="", compare=False)
+
+    def to_dict(self) -> dict:
+        return {"suite": {"name": self.name, "description": self.description},
+                "scenarios": [scenario.to_dict() for scenario in self.scenarios]}
+
+
+def _check_name(reader: Reader, key: str = "name") -> str:
+    name = reader.string(key)
+    if not name or not all(c.isalnum() or c in "-_." for c in name) or name.startswith("."):
+        raise reader.error(key, "a name of letters, digits, '-', '_' and '.'", name)
+    return name
+
+
+def _check_workspace(plant: PlantSpec, reference: ReferenceSpec, reader: Reader) -> None:
+    """The reference's ``x`` interval must be reachable by the constrained plant (away from full stretch)."""
+    if plant.model != "sam-complex":
+        low, _ = reference.x_span()
+        if not low > 0:
+            raise ConfigError(f"{reader.source}: reference: x must stay > 0 m for the RP model (d2 = 0 is singular), "
+                              f"but the reference spans x down to {low} m")
+        return
+    constraint = sam.FixedHeightConstraint(L1=plant.R, L2=plant.R, Z=plant.Z, branch=plant.branch)
+    span = reference.x_span()
+    try:
+        constraint.check(np.array([[0.0, span[0]], [0.0, span[1]], [0.0, 0.5 * (span[0] + span[1])]]))
+    except ModelError as error:
+        where = "reference.x_range" if reference.kind == "operator-force" else "reference.offset/amplitude"
+        raise ConfigError(
+            f"{reader.source}: plant.R, plant.Z: the workspace x in [{span[0]}, {span[1]}] m ({where}) is not "
+            f"reachable by the plant (R = {plant.R} m, Z = {plant.Z} m): {error}") from None
+
+
+def parse_scenario(data: Mapping, source: str) -> Scenario:
+    """Validate parsed TOML data of one scenario into a :class:`Scenario`.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source``, the key path and what is expected.
+    """
+    root = Reader(data, "", source)
+    head = root.table("scenario", required=True)
+    name = _check_name(head)
+    description = head.string("description", default="")
+    kind = head.string("kind", SCENARIO_KINDS, default="simulation")
+    thesis_case = head.raw("thesis_case", None)
+    if thesis_case is not None and (isinstance(thesis_case, bool) or thesis_case not in (1, 2, 3)):
+        raise head.error("thesis_case", "1, 2 or 3", thesis_case)
+    head.raw("base", None)  # consumed by the loader
+    head.finish()
+    plant = _plant(root.table("plant", required=True))
+    reference = _reference(root.table("reference", required=True))
+    _check_workspace(plant, reference, root)
+    simulation = _simulation(root.table("simulation"))
+    noise = _noise(root.table("noise"))
+    events = _events(root.tables("events"), simulation.duration)
+    controller_readers = root.tables("controllers")
+    outputs = _outputs(root.table("outputs"))
+    analysis = _analysis(root.table("analysis"))
+    comparison_reader = root.table("comparison")
+    if kind == "simulation":
+        if not controller_readers:
+            raise root.error("controllers", "at least one [[controllers]] table for a simulation scenario")
+        if comparison_reader is not None:
+            raise root.error("comparison", 'no [comparison] table unless scenario.kind = "model-comparison"')
+        controllers = tuple(_controller(reader, plant) for reader in controller_readers)
+        names = [controller.name for controller in controllers]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise root.error("controllers", f"unique run names, but {duplicates} appear more than once", names)
+        comparison = None
+    else:
+        for key, present in (("controllers", bool(controller_readers)), ("events", bool(events)),
+                             ("noise", noise is not None)):
+            if present:
+                raise root.error(key, f'no {key} in a "model-comparison" scenario (it runs no controller)')
+        if comparison_reader is None:
+            raise root.error("comparison", 'a [comparison] table (model, parameter_set) for "model-comparison"')
+        comparison = _comparison(comparison_reader)
+        controllers = ()
+    if analysis.best_fit and not any(c.adaptation is not None for c in controllers):
+        raise root.error("analysis.best_fit", "an adaptive controller to compare with the best fit (or best_fit = false)")
+    root.finish()
+    return Scenario(name=name, description=description, kind=kind, thesis_case=thesis_case, plant=plant,
+                    reference=reference, simulation=simulation, noise=noise, events=events, controllers=controllers,
+                    outputs=outputs, analysis=analysis, comparison=comparison, source=source)

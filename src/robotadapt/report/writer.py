@@ -1,0 +1,640 @@
+"""``write_report``: figures, ``report.html`` and ``report.md`` from the scenarios' outputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+
+import equinox as eqx
+import numpy as np
+
+from .._io import write_text_atomic
+from ..errors import ConfigError
+from ..model.base import AbstractModel
+from ..sim.result import STATUS_MESSAGES, STATUS_OK
+from ..study.records import RunRecord, ScenarioOutput
+from . import figures as fig
+from .data import (
+    check_model_comparison,
+    coordinate_unit,
+    run_cartesian_paths,
+    run_dynamic_terms,
+    sample_indices,
+)
+from .document import Cell, FigureBlock, Heading, Links, Paragraph, Preformatted, Table, render_html, render_markdown
+
+TITLE = "robotadapt report"
+VERDICTS = ("reproduced", "partly reproduced", "not reproduced")
+"""The verdicts a :class:`~robotadapt.study.records.Claim` may carry."""
+
+THESIS_CAPTIONS = {
+    "2.4": "Simple vs. Complex Mass Matrix and Coriolis Elements",
+    "4.1": "Cartesian Trajectory of End Effector",
+    "4.2": "Joint 1 and 2 Positions, Velocities, and Accelerations",
+    "4.3": "Estimated Parameters for Adaptive Case",
+    "4.4": "Dynamic Terms for Adaptive Case",
+    "4.5": "Joint Error for Non-adaptive Case",
+    "4.6": "Joint Error for Adaptive Case",
+    "4.7": "Estimated Parameters for Adaptive Case",
+    "4.8": "Dynamic Terms for Non-adaptive Case",
+    "4.9": "Dynamic Terms for Adaptive Case",
+    "4.10": "Trajectory for Non-adaptive Case Step Change",
+    "4.11": "Joint Error for Non-adaptive Case Step Change",
+    "4.12": "Dynamic Terms for Non-adaptive Case Step Change",
+    "4.13": "Trajectory for Adaptive Case Step Change",
+    "4.14": "Joint Error for Adaptive Case Step Change",
+    "4.15": "Dynamic Terms for Adaptive Case Step Change",
+    "4.16": "Parameter Convergence for Adaptive Case Step Change",
+}
+"""The thesis's captions of the figures the report reproduces, by figure number."""
+
+_THESIS_FIGURES = {
+    ("model_comparison", None, None): "2.4",
+    **{("reference", case, None): "4.2" for case in (1, 2, 3)},
+    ("cartesian", 1, None): "4.1", ("cartesian", 2, None): "4.1",
+    ("cartesian", 3, False): "4.10", ("cartesian", 3, True): "4.13",
+    ("parameters", 1, True): "4.3", ("parameters", 2, True): "4.7", ("parameters", 3, True): "4.16",
+    ("dynamic_terms", 1, True): "4.4", ("dynamic_terms", 2, False): "4.8", ("dynamic_terms", 2, True): "4.9",
+    ("dynamic_terms", 3, False): "4.12", ("dynamic_terms", 3, True): "4.15",
+    ("errors", 2, False): "4.5", ("errors", 2, True): "4.6",
+    ("errors", 3, False): "4.11", ("errors", 3, True): "4.14",
+}
+FIGURE_KINDS = ("model_comparison", "reference", "cartesian", "errors", "parameters", "dynamic_terms")
+
+
+def thesis_figure_number(kind: str, case: int | None, adaptive: bool | None = None) -> str | None:
+    """The thesis's number of a figure of ``kind`` for a thesis case and a (non-)adaptive run.
+
+    Parameters
+    ----------
+    kind : {"model_comparison", "reference", "cartesian", "errors", "parameters", "dynamic_terms"}
+    case : {1, 2, 3} or None
+        Thesis Chapter 4 case (1: estimating parameters, 2: constant parameters, 3: payload
+        step); ignored for ``"model_comparison"``.
+    adaptive : bool, optional
+        Whether the run's controller adapts (ignored where the figure does not depend on it).
+
+    Returns
+    -------
+    str or None
+        E.g. ``"4.14"``; ``None`` where the thesis has no such figure.
+
+    Examples
+    --------
+    >>> thesis_figure_number("errors", 3, adaptive=True), thesis_figure_number("errors", 1, adaptive=False)
+    ('4.14', None)
+    """
+    if kind not in FIGURE_KINDS:
+        raise ConfigError(f"unknown figure kind {kind!r}; expected one of {FIGURE_KINDS}")
+    if kind == "model_comparison":
+        return _THESIS_FIGURES[(kind, None, None)]
+    return _THESIS_FIGURES.get((kind, case, None), _THESIS_FIGURES.get((kind, case, adaptive)))
+
+
+PARAMETER_UNITS = {"Izz1+Iyy2": "kg m²", "m1*Lc1^2": "kg m²", "m2": "kg", "m3": "kg"}
+"""Units of the thesis's lumped parameters ``P`` (eq 3.28)."""
+_CHAIN_PARAMETER_UNITS = ((r"m_", "kg"), (r"m[xyz]_", "kg m"), (r"I[xyz]{2}_", "kg m²"))
+
+
+def parameter_unit(name: str, overrides=None) -> str:
+    """Unit of a model parameter for axis labels and tables ('' when unknown).
+
+    ``overrides`` (``ScenarioOutput.extras["parameter_units"]``) come first, then the
+    thesis's lumped parameters (:data:`PARAMETER_UNITS`), then a chain's standard inertial
+    parameters (``m_<link>`` kg, ``mx_<link>`` kg m, ``Ixx_<link>`` kg m²).
+
+    Examples
+    --------
+    >>> parameter_unit("m1*Lc1^2"), parameter_unit("mx_2"), parameter_unit("theta_g", {"theta_g": "kg m"})
+    ('kg m²', 'kg m', 'kg m')
+    """
+    if overrides and name in overrides:
+        return str(overrides[name])
+    if name in PARAMETER_UNITS:
+        return PARAMETER_UNITS[name]
+    for pattern, unit in _CHAIN_PARAMETER_UNITS:
+        if re.fullmatch(pattern + r".+", name):
+            return unit
+    return ""
+
+
+def thesis_case(output: ScenarioOutput) -> int | None:
+    """The thesis case a scenario reproduces: ``extras["thesis_case"]`` if given, else inferred.
+
+    Inference: no runs, no case; an event (payload step) makes case 3; only adaptive
+    runs make case 1 (estimating parameters); otherwise case 2 (constant parameters).
+    ``extras["thesis_case"] = None`` marks a scenario with no thesis counterpart.
+    """
+    if "thesis_case" in output.extras:
+        case = output.extras["thesis_case"]
+        if case not in (1, 2, 3, None):
+            raise ConfigError(f"scenario {output.name!r}: extras['thesis_case'] must be 1, 2, 3 or None, got {case!r}")
+        return case
+    if not output.runs:
+        return None
+    if output.events:
+        return 3
+    if all(run.controller.is_adaptive for run in output.runs.values()):
+        return 1
+    return 2
+
+
+# --------------------------------------------------------------------------------------
+# Validation
+# --------------------------------------------------------------------------------------
+
+
+def _check_outputs(outputs) -> list:
+    if isinstance(outputs, ScenarioOutput):
+        raise ConfigError("write_report takes a list of ScenarioOutput; wrap a single one in a list")
+    outputs = list(outputs)
+    if not outputs:
+        raise ConfigError("write_report needs at least one ScenarioOutput, got none")
+    names = set()
+    for output in outputs:
+        if not isinstance(output, ScenarioOutput):
+            raise ConfigError(f"write_report takes ScenarioOutput records, got {type(output).__name__}")
+        if output.name in names:
+            raise ConfigError(f"scenario name {output.name!r} appears twice; scenario names must be unique")
+        names.add(output.name)
+        for key, run in output.runs.items():
+            if not isinstance(run, RunRecord):
+                raise ConfigError(f"scenario {output.name!r}: run {key!r} is a {type(run).__name__}, not a RunRecord")
+            if np.ndim(run.result.t) != 1:
+                raise ConfigError(f"scenario {output.name!r}: run {key!r} holds a batch of results "
+                                  f"(t has shape {np.shape(run.result.t)}); report one run per RunRecord")
+        for event in output.events:
+            if len(event) != 2 or not isinstance(event[1], str):
+                raise ConfigError(f"scenario {output.name!r}: events must be (time in s, description) pairs, "
+                                  f"got {event!r}")
+        for claim in output.claims:
+            if claim.verdict not in VERDICTS:
+                raise ConfigError(f"scenario {output.name!r}: claim {claim.statement!r} has verdict "
+                                  f"{claim.verdict!r}; use one of {VERDICTS}")
+        if "model_comparison" in output.extras:
+            check_model_comparison(output.extras["model_comparison"], output.name)
+    return outputs
+
+
+# --------------------------------------------------------------------------------------
+# Descriptions of models, controllers and schedules
+# --------------------------------------------------------------------------------------
+
+
+def _format_values(value) -> str:
+    array = np.asarray(value)
+    if array.ndim == 0:
+        return _short_number(array)
+    return "[" + ", ".join(_short_number(v) for v in array.ravel()) + "]"
+
+
+def _short_number(value) -> str:
+    """A scalar for descriptions: bools and strings as they are, numbers with 4 significant digits."""
+    item = np.asarray(value).item()
+    if isinstance(item, (bool, str)):
+        return str(item)
+    return f"{item:.4g}"
+
+
+def describe_model(model: AbstractModel, list_parameters: int = 12) -> str:
+    """``"LinearParameterModel in (q1 revolute, q2 prismatic); Izz1+Iyy2 = 80, ..."`` (parameters listed up to ``list_parameters``)."""
+    coordinates = ", ".join(f"{name} {kind}" for name, kind in zip(model.coordinate_names, model.coordinate_kinds))
+    text = f"{type(model).__name__} in ({coordinates})"
+    names, values = model.parameter_names, np.asarray(model.parameters)
+    if len(names) <= list_parameters:
+        return text + "; " + ", ".join(f"{n} = {_short_number(v)}" for n, v in zip(names, values))
+    return text + f"; {len(names)} parameters"
+
+
+def describe_controller(controller) -> list[str]:
+    """``"name = value"`` for each gain and setting of a controller (its model excluded), nested modules flattened.
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> law = ra.AdaptationLaw([1.0, 2.0])
+    >>> describe_controller(law)[0]
+    'gamma = [1, 2]'
+    """
+    lines = []
+
+    def visit(module, prefix):
+        for item in dataclasses.fields(module):
+            value = getattr(module, item.name)
+            name = prefix + item.name
+            if isinstance(value, AbstractModel) or callable(value) and not isinstance(value, eqx.Module):
+                continue
+            if isinstance(value, eqx.Module):
+                visit(value, name + ".")
+            elif value is not None:
+                lines.append(f"{name} = {_format_values(value)}")
+
+    visit(controller, "")
+    return lines
+
+
+def describe_schedule(schedule, names) -> list[str]:
+    """The parameter changes of a schedule, e.g. ``["t = 2 s: m_payload 10 -> 225"]`` (empty when constant)."""
+    times = np.asarray(schedule.times)
+    values = np.asarray(schedule.values)
+    changes = []
+    for index, time in enumerate(times):
+        before, after = values[index], values[index + 1]
+        moved = [f"{names[k]} {_short_number(before[k])} → {_short_number(after[k])}"
+                 for k in np.nonzero(before != after)[0]]
+        changes.append(f"t = {time:g} s: " + (", ".join(moved) if moved else "no change"))
+    return changes
+
+
+def _status(result) -> str:
+    code = int(np.asarray(result.status))
+    if code == STATUS_OK:
+        return STATUS_MESSAGES[code]
+    return f"stopped at t = {float(np.asarray(result.failure_time)):.6g} s: {STATUS_MESSAGES[code]}"
+
+
+def _json_ready(value):
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (str, bool, int, float)) or value is None:
+        return value
+    if isinstance(value, (np.ndarray, np.generic)) or hasattr(value, "__array__"):
+        array = np.asarray(value)
+        if array.ndim == 0:
+            return array.item()
+        if array.size <= 24:
+            return array.tolist()
+        return f"array of shape {array.shape}"
+    return str(value)
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", str(text)).strip("-") or "x"
+
+
+# --------------------------------------------------------------------------------------
+# Tables
+# --------------------------------------------------------------------------------------
+
+
+def _named(values, names) -> dict:
+    """``final_parameters`` as a ``{name: value}`` dict (it may be given as a sequence in the result's order)."""
+    if isinstance(values, dict):
+        return dict(values)
+    values = np.asarray(values, dtype=float).ravel()
+    if values.size != len(names):
+        raise ConfigError(f"final_parameters has {values.size} values but the controller has {len(names)} "
+                          f"parameters {names}; give a {{name: value}} dict")
+    return dict(zip(names, values))
+
+
+_KNOWN_METRICS = ("controller", "max_abs_error", "rms_error", "max_cartesian_error_m", "final_parameters",
+                  "payload_change_estimate_kg")
+
+
+def metrics_tables(output: ScenarioOutput) -> list[Table]:
+    """The scenario's tracking-metrics table and, where runs report them, its final-parameters table.
+
+    Every number is the run's ``metrics`` entry itself (cells carry it exactly, see
+    :class:`~robotadapt.report.document.Cell`); other scalar metrics get columns of their own.
+    """
+    runs = list(output.runs.values())
+    kinds, coordinates = {}, []
+    for run in runs:
+        kinds.update(zip(run.result.coordinate_names, run.plant.coordinate_kinds))
+        for name in run.metrics.get("max_abs_error", {}):
+            if name not in coordinates:
+                coordinates.append(name)
+    columns = []  # (header, getter)
+    for name in coordinates:
+        unit = coordinate_unit(kinds[name]) if name in kinds else ""
+        suffix = f" ({unit})" if unit else ""
+        columns.append((f"max |e| {name}{suffix}", ("max_abs_error", name)))
+        columns.append((f"RMS e {name}{suffix}", ("rms_error", name)))
+    if any("max_cartesian_error_m" in run.metrics for run in runs):
+        columns.append(("max Cartesian error (m)", ("max_cartesian_error_m",)))
+    if any("payload_change_estimate_kg" in run.metrics for run in runs):
+        columns.append(("payload change estimate (kg)", ("payload_change_estimate_kg",)))
+    others = []
+    for run in runs:
+        for key, value in run.metrics.items():
+            if key not in _KNOWN_METRICS and key not in others and np.ndim(value) == 0 and \
+                    isinstance(np.asarray(value).item(), (int, float)):
+                others.append(key)
+    columns += [(key, (key,)) for key in others]
+
+    rows = []
+    for key, run in output.runs.items():
+        row = [Cell(key), Cell(run.controller_kind)]
+        for _, path in columns:
+            value = run.metrics
+            for part in path:
+                value = value.get(part) if isinstance(value, dict) else None
+            row.append(Cell("–") if value is None else Cell.number(value, "/".join((output.name, key) + path)))
+        rows.append(row)
+    tables = [Table(f"metrics-{_slug(output.name)}", f"Tracking metrics of scenario {output.name}",
+                    ["Run", "Control law"] + [header for header, _ in columns], rows)]
+
+    finals = {key: _named(run.metrics["final_parameters"], run.result.parameter_names)
+              for key, run in output.runs.items() if "final_parameters" in run.metrics}
+    if finals:
+        names = []
+        for values in finals.values():
+            names += [name for name in values if name not in names]
+        units = output.extras.get("parameter_units")
+        header = ["Run"] + [f"{n} ({parameter_unit(n, units)})" if parameter_unit(n, units) else n for n in names]
+        rows = [[Cell(key)] + [Cell.number(values[n], f"{output.name}/{key}/final_parameters/{n}") if n in values
+                               else Cell("–") for n in names] for key, values in finals.items()]
+        tables.append(Table(f"parameters-{_slug(output.name)}",
+                            f"Final parameter estimates of scenario {output.name}", header, rows))
+    return tables
+
+
+def runs_table(output: ScenarioOutput) -> Table:
+    """What each run of a scenario was: control law, gains, controller model, plant, events, status."""
+    rows = []
+    for key, run in output.runs.items():
+        rows.append([
+            Cell(key), Cell(run.controller_kind),
+            Cell(f"{type(run.controller).__name__}: " + "; ".join(describe_controller(run.controller))),
+            Cell(describe_model(run.controller.model)),
+            Cell(describe_model(run.plant)),
+            Cell("; ".join(describe_schedule(run.schedule, run.plant.parameter_names)) or "none"),
+            Cell(_status(run.result)),
+        ])
+    return Table(f"runs-{_slug(output.name)}", f"Runs of scenario {output.name}",
+                 ["Run", "Control law", "Controller and gains", "Controller model (nominal)", "Plant (initial)",
+                  "Plant parameter events", "Status"], rows)
+
+
+def claims_table(outputs) -> Table:
+    """Every claim of every scenario: the thesis's value against the measured one, with the verdict.
+
+    Rows of the same claim (source and statement) in different scenarios are adjacent, in
+    the order of the claims' first appearance.
+    """
+    groups: dict = {}
+    for output in outputs:
+        for index, claim in enumerate(output.claims):
+            groups.setdefault((claim.source, claim.statement), []).append((output.name, index, claim))
+    rows = []
+    for entries in groups.values():
+        for scenario, index, claim in entries:
+            rows.append([
+                Cell(claim.source), Cell(claim.statement), Cell(claim.thesis_value), Cell(scenario),
+                Cell(claim.measured_value, key=f"{scenario}/claims/{index}/measured"),
+                Cell(claim.verdict, key=f"{scenario}/claims/{index}/verdict", css_class=_slug(claim.verdict)),
+                Cell(claim.explanation),
+            ])
+    return Table("claims-table", "Thesis claims against the measured values, per scenario",
+                 ["Source", "Claim", "Thesis", "Scenario", "Measured", "Verdict", "Explanation"], rows)
+
+
+# --------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------
+
+
+class _Figures:
+    """Numbers, names and saves the figures; remembers the written paths."""
+
+    def __init__(self, out_dir: Path):
+        self.out_dir = out_dir
+        self.count = 0
+        self.stems: set = set()
+        self.written: list = []
+
+    def save(self, figure, stem: str, caption: str, thesis: str | None, notes=()) -> FigureBlock:
+        stem = _slug(stem)
+        unique, copy = stem, 1
+        while unique in self.stems:
+            copy += 1
+            unique = f"{stem}-{copy}"
+        self.stems.add(unique)
+        png, svg = Path("figures") / f"{unique}.png", Path("figures") / f"{unique}.svg"
+        fig.save_figure(figure, self.out_dir / png, self.out_dir / svg)
+        self.written += [self.out_dir / png, self.out_dir / svg]
+        self.count += 1
+        return FigureBlock(f"figure-{self.count}", self.count, caption, png, svg, thesis, list(notes))
+
+
+def _thesis_title(number: str | None) -> str:
+    return f"Thesis Fig. {number}: " if number else ""
+
+
+def _thesis_note(numbers) -> list:
+    return [f"Thesis Fig. {n}: “{THESIS_CAPTIONS[n]}”." for n in numbers if n]
+
+
+def _coordinates(output):
+    """Coordinate names and kinds of a scenario (from its first run, else its model comparison)."""
+    if output.runs:
+        run = next(iter(output.runs.values()))
+        return tuple(run.result.coordinate_names), tuple(run.plant.coordinate_kinds)
+    series = output.extras.get("model_comparison")
+    if series is not None:
+        return tuple(series["coordinate_names"]), tuple(series["coordinate_kinds"])
+    return None
+
+
+def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) -> list[FigureBlock]:
+    case = thesis_case(output)
+    events = [(float(time), text) for time, text in output.events]
+    event_times = [time for time, _ in events]
+    blocks = []
+    base = output.name
+
+    series = output.extras.get("model_comparison")
+    if series is not None:
+        number = thesis_figure_number("model_comparison", case)
+        figure = fig.figure_terms(
+            series["t"], ("simple model", series["simple"], fig.MODEL_STYLE),
+            ("complex model", series["complex"], fig.PLANT_STYLE), series["coordinate_kinds"],
+            title=f"{_thesis_title(number)}simple vs complex model along the desired trajectory · {base}")
+        blocks.append(figures.save(
+            figure, f"{base}_model-comparison",
+            "Mass-matrix diagonal, Coriolis/centrifugal and gravity terms of the simple (controller) model and "
+            "the complex (plant) model, both at their own parameters, evaluated along the desired trajectory.",
+            number, _thesis_note([number])))
+
+    coordinates = _coordinates(output)
+    if output.reference is not None and coordinates is not None:
+        number = thesis_figure_number("reference", case)
+        figure = fig.figure_reference(output.reference, *coordinates, events=events,
+                                      title=f"{_thesis_title(number)}desired trajectory · {base}")
+        blocks.append(figures.save(figure, f"{base}_reference",
+                                   "Desired joint positions, velocities and accelerations of the reference "
+                                   "trajectory that every run of this scenario tracks.", number,
+                                   _thesis_note([number])))
+
+    if not output.runs:
+        return blocks
+
+    panels, numbers = [], []
+    for key, run in output.runs.items():
+        number = thesis_figure_number("cartesian", case, run.controller.is_adaptive)
+        numbers.append(number)
+        paths = run_cartesian_paths(run, event_times=event_times)
+        panels.append((f"{_thesis_title(number)}{key}", paths, colours[key]))
+    distinct = sorted({n for n in numbers if n}, key=lambda n: [int(p) for p in n.split(".")])
+    figure = fig.figure_cartesian(panels, title=f"End-effector path, desired vs actual · {base}")
+    blocks.append(figures.save(
+        figure, f"{base}_cartesian",
+        "End-effector position in the base x-y plane: desired (dashed) against actual, one panel per run; the "
+        "cross marks the actual position at each event.",
+        ", ".join(distinct) or None, _thesis_note(distinct)))
+
+    units = output.extras.get("parameter_units")
+    for key, run in output.runs.items():
+        adaptive = run.controller.is_adaptive
+        result = run.result
+        names, kinds = tuple(result.coordinate_names), tuple(run.plant.coordinate_kinds)
+        index = sample_indices(result.t, event_times=event_times)
+        t = np.asarray(result.t)[index]
+        law = "adaptive" if adaptive else "non-adaptive"
+
+        number = thesis_figure_number("errors", case, adaptive)
+        figure = fig.figure_errors(t, np.asarray(result.error)[index], names, kinds, colours[key], events=events,
+                                   title=f"{_thesis_title(number)}joint errors, {law} · {base} / {key}")
+        blocks.append(figures.save(figure, f"{base}_errors_{key}",
+                                   f"Tracking error q_d - q of each coordinate over time, run {key} "
+                                   f"({run.controller_kind}).", number, _thesis_note([number])))
+
+        if adaptive:
+            number = thesis_figure_number("parameters", case, adaptive)
+            parameter_names = tuple(result.parameter_names)
+            figure = fig.figure_parameters(
+                t, np.asarray(result.estimates)[index], parameter_names,
+                [parameter_unit(name, units) for name in parameter_names], colours[key], events=events,
+                title=f"{_thesis_title(number)}parameter estimates · {base} / {key}")
+            blocks.append(figures.save(figure, f"{base}_parameters_{key}",
+                                       f"The controller's parameter estimates over time, run {key} "
+                                       f"({run.controller_kind}).", number, _thesis_note([number])))
+
+        number = thesis_figure_number("dynamic_terms", case, adaptive)
+        terms = run_dynamic_terms(run)
+        model_label = "controller model at its estimate" if adaptive else "controller model (fixed)"
+        figure = fig.figure_terms(
+            terms["t"], (model_label, terms["model"], {"color": colours[key], "linestyle": "--"}),
+            ("plant", terms["plant"], fig.PLANT_STYLE), kinds, events=events,
+            title=f"{_thesis_title(number)}dynamic terms, {law} · {base} / {key}")
+        blocks.append(figures.save(
+            figure, f"{base}_dynamic-terms_{key}",
+            f"M, V and G of the controller's model at its parameter estimate against the plant's at its scheduled "
+            f"parameters, both at the plant's state along run {key} ({run.controller_kind}).",
+            number, _thesis_note([number])))
+    return blocks
+
+
+# --------------------------------------------------------------------------------------
+# The report
+# --------------------------------------------------------------------------------------
+
+
+def _extras_block(output):
+    shown = {key: value for key, value in output.extras.items()
+             if key not in ("model_comparison", "thesis_case", "parameter_units")}
+    if not shown:
+        return []
+    return [Preformatted(f"Further results of scenario {output.name} (extras)",
+                         json.dumps(_json_ready(shown), indent=2, ensure_ascii=False), "json")]
+
+
+def write_report(outputs, out_dir) -> list[Path]:
+    """Write the figures, ``report.html`` and ``report.md`` of a list of scenario outputs.
+
+    Into ``out_dir``: ``figures/*.png`` and ``figures/*.svg`` (one pair per figure), then
+    ``report.md`` (figures referenced by relative path) and last ``report.html``
+    (self-contained: figures embedded as PNG data URIs, with links to the SVG and PNG files).
+    Every file is written atomically, and an existing ``report.html``/``report.md`` is
+    removed first, so a failure at any point leaves no report that looks complete.
+
+    For each scenario the report gives its description, resolved configuration, runs
+    (control law, gains and adaptation gains, controller model, plant, events, status),
+    metrics tables, and these figures, each labelled with its thesis number (see
+    :func:`thesis_figure_number` and ``docs/report.md``):
+
+    * ``extras["model_comparison"]`` (from :func:`~robotadapt.report.data.model_comparison_series`):
+      simple vs complex model terms, Fig. 2.4;
+    * the desired trajectory, Fig. 4.2; the end-effector paths, Figs. 4.1 / 4.10 / 4.13;
+    * per run: joint errors (Figs. 4.5, 4.6, 4.11, 4.14), parameter estimates of adaptive
+      runs (Figs. 4.3, 4.7, 4.16), controller model against plant (Figs. 4.4, 4.8, 4.9,
+      4.12, 4.15).
+
+    A table of all scenarios' claims (thesis value, measured value, verdict) comes first.
+
+    Parameters
+    ----------
+    outputs : sequence of ScenarioOutput
+        Unique names. Optional ``extras`` the report reads: ``"model_comparison"``,
+        ``"thesis_case"`` (1, 2, 3 or None; inferred when absent, see :func:`thesis_case`)
+        and ``"parameter_units"`` (``{parameter name: unit}`` for names the report does not
+        know); other entries are listed as further results.
+    out_dir : path-like
+        Created if missing.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Every file written: the figures (PNG, SVG), ``report.md``, ``report.html``.
+
+    Raises
+    ------
+    ConfigError
+        For malformed outputs (wrong types, duplicate names, batched results, unknown
+        verdicts, a malformed model comparison), before anything is written.
+    """
+    from .. import __version__
+
+    outputs = _check_outputs(outputs)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    html_path, markdown_path = out_dir / "report.html", out_dir / "report.md"
+    for stale in (html_path, markdown_path):
+        stale.unlink(missing_ok=True)
+
+    colours = fig.run_colours([key for output in outputs for key in output.runs])
+    figures = _Figures(out_dir)
+    contents = [("Thesis claims", "#claims")] + [(f"Scenario {o.name}", f"#scenario-{_slug(o.name)}")
+                                                 for o in outputs]
+    claim_count = sum(len(output.claims) for output in outputs)
+    blocks = [
+        Paragraph(f"Generated by robotadapt {__version__}: {len(outputs)} scenario(s), "
+                  f"{sum(len(o.runs) for o in outputs)} run(s), {claim_count} thesis claim(s). Figures are embedded "
+                  f"as PNG; every figure's SVG and PNG files are linked below it and stored in figures/. Figure "
+                  f"captions give the number of the corresponding figure of the thesis (Olson 2003)."),
+        Links(contents),
+        Heading(2, "Thesis claims", "claims"),
+    ]
+    blocks.append(claims_table(outputs) if claim_count else Paragraph("No claims were checked."))
+
+    with fig.style():
+        for output in outputs:
+            blocks += [Heading(2, f"Scenario {output.name}", f"scenario-{_slug(output.name)}"),
+                       Paragraph(output.description or "(no description)")]
+            case = thesis_case(output)
+            if output.runs:
+                blocks.append(Paragraph(f"Thesis Chapter 4 case {case}." if case else
+                                        "No thesis case: the run figures carry no thesis number."))
+            if output.events:
+                blocks.append(Paragraph("Events: " + "; ".join(f"t = {float(t):g} s: {text}"
+                                                              for t, text in output.events) + "."))
+            blocks.append(Heading(3, "What was run"))
+            if output.runs:
+                blocks.append(runs_table(output))
+            blocks.append(Preformatted(f"Resolved configuration of scenario {output.name}",
+                                       json.dumps(_json_ready(output.config), indent=2, ensure_ascii=False), "json"))
+            if output.runs:
+                blocks += [Heading(3, "Metrics")] + metrics_tables(output)
+            scenario_figures = _scenario_figures(output, colours, figures)
+            if scenario_figures:
+                blocks += [Heading(3, "Figures")] + scenario_figures
+            blocks += _extras_block(output)
+
+    write_text_atomic(markdown_path, render_markdown(blocks, TITLE))
+    write_text_atomic(html_path, render_html(blocks, out_dir, TITLE))
+    return figures.written + [markdown_path, html_path]

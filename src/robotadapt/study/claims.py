@@ -1,0 +1,206 @@
+"""The thesis's claims for its three cases (Olson 2003, ch. 4) set beside the measured values.
+
+Each claim gets a verdict by a fixed rule (also in ``docs/scenarios.md``):
+
+* a **value** (a CT error of 0.5 m, a payload change of 215 kg, a Table 4.2 estimate):
+  ``reproduced`` within ``VALUE_TOLERANCE`` (relative), ``partly reproduced`` within
+  ``VALUE_PARTLY``, else ``not reproduced``;
+* a **factor** ("ten times greater", "100 times better"): ``reproduced`` when the measured
+  factor is within a factor ``FACTOR_SPAN`` of the claimed one, ``partly reproduced`` when it
+  is only in the claimed direction (> 1), else ``not reproduced``;
+* a **trend** (case 1's estimates move towards the plant): ``reproduced`` when the
+  distance to the least-squares best fit at least halves, ``partly reproduced`` when it
+  shrinks, else ``not reproduced``.
+
+Errors are compared through the maximum Cartesian (end-effector) error of the runs, which
+combines both joints in one unit (m); the per-joint factors are given in the measured text.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..sam import TABLE_4_2_ESTIMATED, simple_parameters
+from .records import Claim
+
+VALUE_TOLERANCE = 0.10
+VALUE_PARTLY = 0.30
+FACTOR_SPAN = 2.0
+
+THESIS_CT_ERROR_M = 0.5
+THESIS_CASE2_FACTOR = 10.0
+THESIS_CASE3_FACTOR = 100.0
+THESIS_PAYLOAD_CHANGE_KG = 215.0
+
+
+def value_verdict(measured: float, claimed: float) -> str:
+    """Verdict of a measured value against a claimed one (relative tolerance rule).
+
+    Examples
+    --------
+    >>> value_verdict(0.55, 0.5), value_verdict(0.62, 0.5), value_verdict(0.1, 0.5)
+    ('reproduced', 'partly reproduced', 'not reproduced')
+    """
+    if not math.isfinite(measured):
+        return "not reproduced"
+    relative = abs(measured - claimed) / abs(claimed)
+    if relative <= VALUE_TOLERANCE:
+        return "reproduced"
+    return "partly reproduced" if relative <= VALUE_PARTLY else "not reproduced"
+
+
+def factor_verdict(measured: float, claimed: float) -> str:
+    """Verdict of a measured improvement factor against a claimed one.
+
+    Examples
+    --------
+    >>> factor_verdict(12.0, 10.0), factor_verdict(3.0, 10.0), factor_verdict(0.8, 10.0)
+    ('reproduced', 'partly reproduced', 'not reproduced')
+    """
+    if not math.isfinite(measured) or measured <= 1.0:
+        return "not reproduced"
+    return "reproduced" if claimed / FACTOR_SPAN <= measured <= claimed * FACTOR_SPAN else "partly reproduced"
+
+
+def _completed(runs, name):
+    run = runs.get(name)
+    return run if run is not None and run.metrics.get("status") == "completed" else None
+
+
+def _failure(runs, name) -> str:
+    run = runs.get(name)
+    if run is None:
+        return f"the scenario has no run {name!r}"
+    return f"run {name!r} failed: {run.metrics.get('error', 'unknown reason')}"
+
+
+def _ratio(a, b) -> float:
+    return a / b if b > 0 else math.inf
+
+
+def _factor_claim(runs, baseline, improved, claimed, source, statement, plant_note) -> Claim:
+    base, better = _completed(runs, baseline), _completed(runs, improved)
+    thesis_value = f"x{claimed:g}"
+    if base is None or better is None:
+        return Claim(source, statement, thesis_value, "n/a", "not reproduced",
+                     _failure(runs, baseline if base is None else improved))
+    factor = _ratio(base.metrics["max_cartesian_error_m"], better.metrics["max_cartesian_error_m"])
+    joints = ", ".join(f"{name} x{_ratio(value, better.metrics['max_abs_error'][name]):.3g}"
+                       for name, value in base.metrics["max_abs_error"].items())
+    measured = (f"x{factor:.3g} (max Cartesian error {base.metrics['max_cartesian_error_m']:.3g} m vs "
+                f"{better.metrics['max_cartesian_error_m']:.3g} m; per joint {joints})")
+    return Claim(source, statement, thesis_value, measured, factor_verdict(factor, claimed), plant_note)
+
+
+def _plant_note(scenario) -> str:
+    if scenario.plant.gravity == "balanced":
+        return "Balanced plant (G = 0): the remaining mismatch is the simple model's inertia and Coriolis terms."
+    return ("As-derived plant: the simple model has no gravity term, so the constrained arm's horizontal gravity "
+            "force (several hundred N, docs/thesis-notes.md §5) acts on the x row as an unmodelled disturbance.")
+
+
+def _case1(scenario, runs) -> list[Claim]:
+    claims = []
+    table = simple_parameters(TABLE_4_2_ESTIMATED)
+    thesis = {"Izz1+Iyy2+m1*Lc1^2": float(table[0] + table[1]), "m2+m3": float(table[2] + table[3])}
+    units = {"Izz1+Iyy2+m1*Lc1^2": "kg m^2", "m2+m3": "kg"}
+    for name in ("adaptive", "adaptive_augmented"):
+        run = _completed(runs, name)
+        if name not in runs:
+            continue
+        label = "" if name == "adaptive" else " (augmented model)"
+        if run is None or "best_fit" not in run.metrics:
+            claims.append(Claim("Ch. 4, case 1, Table 4.2", f"final estimates{label}", "Table 4.2", "n/a",
+                                "not reproduced", _failure(runs, name)))
+            continue
+        fit = run.metrics["best_fit"]
+        for key, value in thesis.items():
+            final = fit["final_combinations"][key]
+            claims.append(Claim(
+                "Ch. 4, case 1, Table 4.2", f"final estimate of {key}{label}", f"{value:g} {units[key]}",
+                f"{final:.4g} {units[key]} (least-squares best fit {fit['combinations'][key]:.4g}, initial "
+                f"{fit['initial_combinations'][key]:.4g})", value_verdict(final, value),
+                "Only the combinations Izz1+Iyy2+m1*Lc1^2 and m2+m3 are identifiable (eq 3.29 has equal columns). "
+                + _plant_note(scenario)))
+        keys = [k for k in fit["combinations"] if k in fit["initial_combinations"]]
+
+        def distance(values):
+            return math.sqrt(sum(((values[k] - fit["combinations"][k]) / max(abs(fit["combinations"][k]), 1.0)) ** 2
+                                 for k in keys))
+
+        before, after = distance(fit["initial_combinations"]), distance(fit["final_combinations"])
+        verdict = "reproduced" if after <= 0.5 * before else ("partly reproduced" if after < before else
+                                                               "not reproduced")
+        claims.append(Claim(
+            "Ch. 4, case 1, Fig. 4.3", f"estimates converge to better represent the complex model{label}",
+            "estimates move towards the plant", f"relative distance to the least-squares best fit {before:.3g} -> "
+            f"{after:.3g}", verdict, "Best fit: the simple model's regressor fitted to the plant's inverse dynamics "
+                                     "along the same run."))
+    return claims
+
+
+def _case2(scenario, runs) -> list[Claim]:
+    note = _plant_note(scenario)
+    claims = [_factor_claim(runs, "computed_torque", "adaptive", THESIS_CASE2_FACTOR, "Ch. 4, case 2, Figs. 4.5-4.6",
+                            "computed-torque error a factor of ten greater than the adaptive controller's", note)]
+    if "adaptive_augmented" in runs:
+        claims.append(_factor_claim(runs, "computed_torque", "adaptive_augmented", THESIS_CASE2_FACTOR,
+                                    "Ch. 4, case 2, Figs. 4.5-4.6",
+                                    "computed-torque error a factor of ten greater than the adaptive controller's "
+                                    "(augmented model)", note))
+    return claims
+
+
+def _case3(scenario, runs) -> list[Claim]:
+    note = _plant_note(scenario)
+    claims = []
+    ct = _completed(runs, "computed_torque")
+    if ct is None:
+        claims.append(Claim("Ch. 4, case 3, Fig. 4.10", "computed-torque errors as high as one-half a meter",
+                            "0.5 m", "n/a", "not reproduced", _failure(runs, "computed_torque")))
+    else:
+        error = ct.metrics["max_cartesian_error_m"]
+        claims.append(Claim("Ch. 4, case 3, Fig. 4.10", "computed-torque errors as high as one-half a meter", "0.5 m",
+                            f"{error:.3g} m (max Cartesian error)", value_verdict(error, THESIS_CT_ERROR_M),
+                            note + " Gains: zeta = 0.707, ts = 1 s (kp = 36.28, kv = 8.517)."))
+    for name in ("adaptive", "adaptive_augmented"):
+        if name not in runs:
+            continue
+        label = "" if name == "adaptive" else " (augmented model)"
+        claims.append(_factor_claim(runs, "computed_torque", name, THESIS_CASE3_FACTOR,
+                                    "Ch. 4, case 3, Figs. 4.11, 4.14",
+                                    f"adaptive joint error roughly 100 times better than computed torque{label}",
+                                    note))
+        run = _completed(runs, name)
+        if run is None or "payload_change_estimate_kg" not in run.metrics:
+            claims.append(Claim("Ch. 4, case 3, Fig. 4.16", f"combined change in m2 and m3 roughly 215 kg{label}",
+                                "215 kg", "n/a", "not reproduced", _failure(runs, name)))
+            continue
+        change = run.metrics["payload_change_estimate_kg"]
+        claims.append(Claim(
+            "Ch. 4, case 3, Fig. 4.16", f"combined change in m2 and m3 roughly 215 kg{label}", "215 kg",
+            f"{change:.4g} kg (change of the m2+m3 estimate across the step)",
+            value_verdict(change, THESIS_PAYLOAD_CHANGE_KG),
+            "The payload enters both rows of the constrained plant exactly as m3 does in the simple model, so the "
+            "change is identifiable; the link masses' share of the estimate depends on the pose. " + note))
+    return claims
+
+
+def scenario_claims(scenario, runs) -> list[Claim]:
+    """The thesis's claims for ``scenario.thesis_case`` (none for other scenarios) with verdicts.
+
+    Parameters
+    ----------
+    scenario : robotadapt.config.Scenario
+    runs : dict of str to RunRecord
+        Run names ``computed_torque``, ``adaptive``, ``adaptive_augmented`` are looked up;
+        missing or failed runs give ``not reproduced`` with the reason.
+    """
+    case = scenario.thesis_case
+    if case == 1:
+        return _case1(scenario, runs)
+    if case == 2:
+        return _case2(scenario, runs)
+    if case == 3:
+        return _case3(scenario, runs)
+    return []

@@ -1,0 +1,515 @@
+"""The scenario runner: a validated :class:`~robotadapt.config.Scenario` in, records and files out.
+
+* :func:`run_scenario` simulates every controller of a scenario on its plant and reference
+  and returns a :class:`~robotadapt.study.records.ScenarioOutput` (runs, events, thesis
+  claims, extras such as the least-squares best fit of case 1 or the model comparison of
+  Figure 2.4).
+* :func:`run_to_directory` runs a scenario or a suite and writes, atomically, the resolved
+  scenario (``scenario.toml``), the time series of every run (``timeseries/<scenario>/<run>.csv``
+  and ``.nc``), the report (figures, ``report.html``, ``report.md``, when
+  :mod:`robotadapt.report` is available) and, last, ``metrics.json``.
+
+Failure policy (``docs/scenarios.md``): a run whose simulation stops early (divergence,
+non-finite state, unreachable pose) is recorded in ``metrics.json`` with ``"status":
+"failed"``, the reason and the failure time, and writes no time series; the scenario's
+and the file's top-level ``"status"`` are then ``"failed"``. Any other error (an invalid
+scenario, a bug, a full disk) stops the run before ``metrics.json`` is written, and stale
+``metrics.json`` files in the output directory are deleted first, so an output directory
+with a ``metrics.json`` whose status is ``"completed"`` is always complete.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import sam
+from .._io import write_text_atomic
+from ..config import Scenario, Suite, to_toml
+from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
+from ..dynamics.terms import inverse_dynamics, regressor, regressor_offset
+from ..errors import ModelError, SimulationError
+from ..reference import push_pattern, sam_admittance, sinusoids
+from ..sim import (
+    MeasurementNoise,
+    SensorOptions,
+    parameter_change,
+    payload_schedule,
+    simulate,
+    tracking_metrics,
+    write_csv,
+    write_netcdf,
+)
+from ..sim.events import ParameterSchedule
+from ..sim.result import STATUS_MESSAGES
+from .claims import scenario_claims
+from .records import RunRecord, ScenarioOutput
+from .sam_terms import GRAVITY_PARAMETER_NAME, augmented_simple_model
+
+PAYLOAD_WEIGHTS = {"m2": 1.0, "m3": 1.0}
+"""The payload-change estimate is the change of ``m2 + m3`` (eq 3.29 has equal columns for them)."""
+BEST_FIT_STRIDE = 10
+"""Every this many samples of a run enter the least-squares best fit."""
+PARAMETER_UNITS = {GRAVITY_PARAMETER_NAME: "kg m"}
+"""Units of the parameters the report does not know."""
+
+Progress = Callable[[int, int, str], None]
+"""``progress(done, total, label)``: called before each step (``done`` finished of ``total``) and at the end."""
+
+
+# ------------------------------------------------------------------------------------------
+# building the pieces
+
+
+def build_plant(scenario: Scenario):
+    """The plant model at its initial parameters (balanced: simulated with ``g = 0``)."""
+    spec = scenario.plant
+    params = dict(spec.parameters)
+    if spec.model == "sam-complex":
+        return sam.complex_model(params, R=spec.R, Z=spec.Z, branch=spec.branch, g=spec.effective_g)
+    return sam.simple_chain(params, L2=spec.Z, g=spec.effective_g)
+
+
+def build_reference(scenario: Scenario):
+    """The desired trajectory, sampled at ``simulation.dt`` over ``simulation.duration``."""
+    spec, simulation = scenario.reference, scenario.simulation
+    if spec.kind == "operator-force":
+        profile = push_pattern([(p.start, p.duration, list(p.force)) for p in spec.pushes], shape=spec.shape)
+        return sam_admittance(profile, duration=simulation.duration, dt=simulation.dt, k_f=spec.k_f,
+                              q0=list(spec.start), x_range=spec.x_range, filter_bandwidth=spec.filter_bandwidth,
+                              admittance_mass=spec.admittance_mass)
+    return sinusoids(np.asarray(spec.amplitude), np.asarray(spec.frequency), np.asarray(spec.phase),
+                     np.asarray(spec.offset), duration=simulation.duration, dt=simulation.dt)
+
+
+def build_schedule(scenario: Scenario, plant) -> ParameterSchedule | None:
+    """The plant's parameter schedule of the payload events, or ``None`` without events."""
+    if not scenario.events:
+        return None
+    return payload_schedule(plant, [(event.time, event.mass) for event in scenario.events])
+
+
+def event_descriptions(scenario: Scenario) -> list[tuple[float, str]]:
+    """``(time, "payload 10 -> 225 kg")`` for each event."""
+    described, mass = [], scenario.plant.parameters["m3"]
+    for event in scenario.events:
+        described.append((event.time, f"payload {mass:g} -> {event.mass:g} kg"))
+        mass = event.mass
+    return described
+
+
+def build_controller_model(scenario: Scenario, spec):
+    """The controller's own model: eq 3.28's simple model, or it plus the gravity column."""
+    plant = scenario.plant
+    params = dict(spec.parameters)
+    if spec.model == "sam-simple":
+        return sam.simple_parameter_model(params, L2=plant.Z, g=plant.g)
+    return augmented_simple_model(params, gravity_nominal=spec.gravity_nominal, R=plant.R, Z=plant.Z,
+                                  branch=plant.branch, g=plant.g)
+
+
+def build_controller(scenario: Scenario, spec):
+    """The controller of a :class:`~robotadapt.config.ControllerSpec`."""
+    model = build_controller_model(scenario, spec)
+    gains, adaptation = spec.gains, spec.adaptation
+    if spec.kind == "computed_torque":
+        return ComputedTorque(model, np.asarray(gains.kp), np.asarray(gains.kv))
+    law = AdaptationLaw(np.asarray(adaptation.gamma), lower=np.asarray(adaptation.lower),
+                        upper=np.asarray(adaptation.upper), sigma=adaptation.sigma, dead_zone=adaptation.dead_zone)
+    initial = None if adaptation.initial_estimate is None else np.asarray(adaptation.initial_estimate)
+    if spec.kind == "slotine_li":
+        return SlotineLi(model, np.asarray(gains.lambda_), np.asarray(gains.kd), law, initial_estimate=initial,
+                         regressor_signals=adaptation.regressor_signals)
+    law_class = SpongOrtegaAdaptive if spec.kind == "spong_ortega" else CraigAdaptive
+    return law_class(model, np.asarray(gains.kp), np.asarray(gains.kv), np.asarray(adaptation.psi), law,
+                     initial_estimate=initial, regressor_signals=adaptation.regressor_signals)
+
+
+# ------------------------------------------------------------------------------------------
+# metrics
+
+
+def _truncated(result, stop_time: float):
+    """``result`` restricted to the samples before ``stop_time``."""
+    keep = int(np.searchsorted(np.asarray(result.t), stop_time, side="left"))
+    sliced = ("t", "q", "qd", "qdd", "q_desired", "qd_desired", "qdd_desired", "tau", "estimates")
+    return eqx.tree_at(lambda r: [getattr(r, name) for name in sliced], result,
+                       [getattr(result, name)[:keep] for name in sliced])
+
+
+def payload_change_estimates(result, scenario: Scenario) -> list[float]:
+    """Change of the ``m2 + m3`` estimate across each payload event (kg).
+
+    :func:`robotadapt.sim.parameter_change` with ``analysis.payload_window``: the mean over
+    that many seconds before the event against the mean over the same length at the end of
+    the interval the event starts (the run's end, or the next event).
+    """
+    window = scenario.analysis.payload_window
+    changes = []
+    for index, event in enumerate(scenario.events):
+        following = scenario.events[index + 1].time if index + 1 < len(scenario.events) else None
+        part = result if following is None else _truncated(result, following)
+        changes.append(parameter_change(part, PAYLOAD_WEIGHTS, event.time, average_over=window))
+    return changes
+
+
+def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
+    """The run's entry of ``metrics.json`` (see ``docs/scenarios.md``)."""
+    entry = {"controller": spec.kind, "model": spec.model}
+    if not result.ok:
+        try:
+            result.raise_for_status()
+        except SimulationError as error:
+            message = str(error)
+        entry.update(status="failed", error=message, failure_time_s=float(np.asarray(result.failure_time)),
+                     reason=STATUS_MESSAGES[int(np.asarray(result.status))])
+        return entry
+    entry["status"] = "completed"
+    entry.update(tracking_metrics(result, plant))
+    if scenario.events:
+        last = scenario.events[-1].time
+        entry["max_cartesian_error_after_last_event_m"] = tracking_metrics(result, plant, start_time=last)[
+            "max_cartesian_error_m"]
+    if spec.adaptation is not None:
+        estimates = np.asarray(result.estimates)
+        entry["initial_parameters"] = dict(zip(result.parameter_names, map(float, estimates[0])))
+        entry["final_parameters"] = dict(zip(result.parameter_names, map(float, estimates[-1])))
+        if scenario.events:
+            changes = payload_change_estimates(result, scenario)
+            entry["payload_change_estimate_kg"] = changes[0]
+            if len(changes) > 1:
+                entry["payload_change_estimates_kg"] = changes
+    return entry
+
+
+# ------------------------------------------------------------------------------------------
+# least-squares best fit (case 1)
+
+
+@eqx.filter_jit
+def _fit_system(model, plant, schedule, t, q, qd, qdd):
+    params = jax.vmap(schedule.at)(t)
+    target = jax.vmap(lambda p, a, b, c: inverse_dynamics(plant, a, b, c, p))(params, q, qd, qdd)
+    return regressor(model, q, qd, qdd), regressor_offset(model, q, qd, qdd), target
+
+
+def identifiable_combinations(names) -> dict[str, dict[str, float]]:
+    """The combinations of eq 3.28's parameters the simple model can identify (erratum 22).
+
+    Columns 1 = 2 and 3 = 4 of eq 3.29 are equal, so only ``Izz1+Iyy2 + m1*Lc1^2`` and
+    ``m2 + m3`` (and an augmented model's ``theta_g``) are determined.
+    """
+    combinations = {"Izz1+Iyy2+m1*Lc1^2": {"Izz1+Iyy2": 1.0, "m1*Lc1^2": 1.0}, "m2+m3": {"m2": 1.0, "m3": 1.0}}
+    combinations.update({name: {name: 1.0} for name in names if name not in ("Izz1+Iyy2", "m1*Lc1^2", "m2", "m3")})
+    return combinations
+
+
+def combine(values: dict[str, float], names) -> dict[str, float]:
+    """``values`` (by parameter name) in the identifiable combinations of :func:`identifiable_combinations`."""
+    return {key: float(sum(weight * values[name] for name, weight in weights.items()))
+            for key, weights in identifiable_combinations(names).items()}
+
+
+def best_fit(model, plant, schedule, result, stride: int = BEST_FIT_STRIDE) -> dict:
+    """Least-squares fit of a linear-in-parameters model to the plant along a run's motion.
+
+    Stacks ``Y_p(q, qd, qdd)`` of ``model`` at every ``stride``-th sample of the plant's
+    actual motion in ``result`` and solves ``min ||Y_p p + tau_0 - tau_plant||`` (both rows,
+    unweighted: N m for ``theta1``, N for ``x``), where ``tau_plant`` is the plant's inverse
+    dynamics there with the parameters in force. The minimum-norm solution is returned; eq
+    3.29's equal columns make only the combinations of :func:`identifiable_combinations`
+    unique.
+
+    Returns
+    -------
+    dict
+        ``parameters`` (min-norm solution by name), ``combinations``, ``rank``,
+        ``rms_residual`` (per coordinate, N m and N) and ``samples``.
+    """
+    index = np.arange(0, np.asarray(result.t).shape[0], stride)
+    columns = [jnp.asarray(np.asarray(getattr(result, name))[index]) for name in ("t", "q", "qd", "qdd")]
+    schedule = ParameterSchedule.constant(plant.parameters) if schedule is None else schedule
+    y, offset, target = (np.asarray(a) for a in _fit_system(model, plant, schedule, *columns))
+    k = y.shape[-1]
+    solution, _, rank, _ = np.linalg.lstsq(y.reshape(-1, k), (target - offset).reshape(-1), rcond=None)
+    residual = np.einsum("snk,k->sn", y, solution) + offset - target
+    names = model.parameter_names
+    parameters = dict(zip(names, map(float, solution)))
+    return {"parameters": parameters, "combinations": combine(parameters, names), "rank": int(rank),
+            "rms_residual": dict(zip(plant.coordinate_names, map(float, np.sqrt(np.mean(residual**2, axis=0))))),
+            "samples": int(index.shape[0])}
+
+
+# ------------------------------------------------------------------------------------------
+# scenarios
+
+
+def scenario_run_count(config: Scenario | Suite) -> int:
+    """Number of progress steps of a scenario or suite (one per run, one per comparison)."""
+    scenarios = config.scenarios if isinstance(config, Suite) else (config,)
+    return sum(max(len(s.controllers), 1) for s in scenarios)
+
+
+def _model_comparison(scenario: Scenario, reference) -> ScenarioOutput:
+    try:
+        from ..report.data import model_comparison_series
+    except ImportError as error:  # matplotlib (the "report" extra) is missing
+        raise ModelError(f"the model comparison needs robotadapt.report (install the 'report' extra): {error}") from None
+    spec = scenario.comparison
+    simple = sam.simple_chain(dict(spec.parameters), L2=scenario.plant.Z, g=scenario.plant.effective_g)
+    plant = build_plant(scenario)
+    series = model_comparison_series(simple, plant, reference, points=spec.points)
+    summary = {}
+    for term in ("M", "V", "G"):
+        a, b = np.asarray(series["simple"][term]), np.asarray(series["complex"][term])
+        flat_a, flat_b = a.reshape(a.shape[0], -1), b.reshape(b.shape[0], -1)
+        labels = ([f"M{i + 1}{j + 1}" for i in range(a.shape[1]) for j in range(a.shape[2])] if term == "M"
+                  else [f"{term}{i + 1}" for i in range(a.shape[1])])
+        for column, label in enumerate(labels):
+            if term == "M" and label in ("M12", "M21"):
+                continue
+            summary[label] = {"max_abs_simple": float(np.max(np.abs(flat_a[:, column]))),
+                              "max_abs_complex": float(np.max(np.abs(flat_b[:, column]))),
+                              "max_abs_difference": float(np.max(np.abs(flat_a[:, column] - flat_b[:, column])))}
+    return ScenarioOutput(name=scenario.name, description=scenario.description, config=scenario.to_dict(),
+                          reference=reference, runs={}, events=[], claims=[],
+                          extras={"model_comparison": series, "comparison_summary": summary, "thesis_case": None})
+
+
+def run_scenario(scenario: Scenario, *, progress: Progress | None = None, step: int = 0, total: int | None = None,
+                 log: Callable[[str], None] | None = None) -> ScenarioOutput:
+    """Simulate every controller of ``scenario`` and collect the records, metrics and claims.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    progress : callable, optional
+        ``progress(done, total, label)`` before each run and once after the last.
+    step, total : int
+        Offset and total of the progress count (for suites).
+    log : callable, optional
+        Receives one line per finished run.
+
+    Returns
+    -------
+    ScenarioOutput
+        ``runs`` keyed by controller name, with ``metrics`` (the run's ``metrics.json``
+        entry); ``extras["best_fit"]`` (case 1), ``extras["model_comparison"]`` (a
+        model-comparison scenario), ``extras["thesis_case"]``, ``extras["parameter_units"]``.
+    """
+    total = scenario_run_count(scenario) if total is None else total
+    reference = build_reference(scenario)
+    if scenario.kind == "model-comparison":
+        if progress:
+            progress(step, total, f"{scenario.name}: model comparison")
+        output = _model_comparison(scenario, reference)
+        if progress:
+            progress(step + 1, total, f"{scenario.name}: done")
+        return output
+    plant = build_plant(scenario)
+    schedule = build_schedule(scenario, plant)
+    noise = None if scenario.noise is None else MeasurementNoise(np.asarray(scenario.noise.q_std),
+                                                                 np.asarray(scenario.noise.qd_std),
+                                                                 np.asarray(scenario.noise.q_quantum))
+    simulation = scenario.simulation
+    sensor = SensorOptions(simulation.acceleration, simulation.acceleration_time_constant)
+    limit = None if simulation.torque_limit is None else np.asarray(simulation.torque_limit)
+    runs, extras = {}, {"thesis_case": scenario.thesis_case, "parameter_units": dict(PARAMETER_UNITS)}
+    fits = {}
+    for offset, spec in enumerate(scenario.controllers):
+        if progress:
+            progress(step + offset, total, f"{scenario.name}: {spec.name}")
+        started = time.perf_counter()
+        controller = build_controller(scenario, spec)
+        result = simulate(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
+                          torque_limit=limit, substeps=simulation.substeps,
+                          divergence_bound=simulation.divergence_bound,
+                          seed=0 if scenario.noise is None else scenario.noise.seed, check=False)
+        metrics = run_metrics(scenario, spec, plant, result)
+        metrics["wall_time_s"] = time.perf_counter() - started
+        if scenario.analysis.best_fit and spec.adaptation is not None and result.ok:
+            fit = best_fit(controller.model, plant, schedule, result)
+            fit["initial_combinations"] = combine(metrics["initial_parameters"], result.parameter_names)
+            fit["final_combinations"] = combine(metrics["final_parameters"], result.parameter_names)
+            fits[spec.name] = fit
+            metrics["best_fit"] = fit
+        runs[spec.name] = RunRecord(name=spec.name, controller_kind=spec.kind, plant=plant,
+                                    schedule=schedule if schedule is not None else ParameterSchedule.constant(
+                                        plant.parameters),
+                                    controller=controller, result=result, metrics=metrics)
+        if log:
+            log(_run_line(scenario.name, spec.name, metrics))
+    if fits:
+        extras["best_fit"] = fits
+    if progress:
+        progress(step + len(scenario.controllers), total, f"{scenario.name}: done")
+    claims = scenario_claims(scenario, runs)
+    return ScenarioOutput(name=scenario.name, description=scenario.description, config=scenario.to_dict(),
+                          reference=reference, runs=runs, events=event_descriptions(scenario), claims=claims,
+                          extras=extras)
+
+
+def _run_line(scenario: str, run: str, metrics: dict) -> str:
+    if metrics["status"] != "completed":
+        return f"{scenario}: {run}: FAILED at t = {metrics['failure_time_s']:.4g} s: {metrics['reason']}"
+    text = f"{scenario}: {run}: max Cartesian error {metrics['max_cartesian_error_m']:.4g} m"
+    if "payload_change_estimate_kg" in metrics:
+        text += f", payload change estimate {metrics['payload_change_estimate_kg']:.4g} kg"
+    return text + f" ({metrics['wall_time_s']:.1f} s)"
+
+
+# ------------------------------------------------------------------------------------------
+# metrics.json
+
+
+def _json_ready(value):
+    """Plain JSON data: numpy scalars and arrays to lists, non-finite floats to ``null``."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.ndarray, jax.Array)):
+        return _json_ready(np.asarray(value).tolist())
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    return value
+
+
+def claim_dict(claim) -> dict:
+    return {"source": claim.source, "statement": claim.statement, "thesis_value": claim.thesis_value,
+            "measured_value": claim.measured_value, "verdict": claim.verdict, "explanation": claim.explanation}
+
+
+def scenario_metrics(output: ScenarioOutput) -> dict:
+    """The ``metrics.json`` document of one scenario.
+
+    ``{"scenario": name, "status": "completed" | "failed", "runs": {run: entry}, "claims": [...]}``
+    plus ``"best_fit"`` (case 1) or ``"model_comparison"`` (summary of Figure 2.4's terms).
+    """
+    runs = {name: run.metrics for name, run in output.runs.items()}
+    failed = [name for name, entry in runs.items() if entry["status"] != "completed"]
+    document = {"scenario": output.name, "status": "failed" if failed else "completed", "runs": runs,
+                "claims": [claim_dict(claim) for claim in output.claims]}
+    if failed:
+        document["failed_runs"] = failed
+    if "best_fit" in output.extras:
+        document["best_fit"] = output.extras["best_fit"]
+    if "comparison_summary" in output.extras:
+        document["model_comparison"] = output.extras["comparison_summary"]
+    return _json_ready(document)
+
+
+def _write_json(path: Path, document: dict) -> None:
+    write_text_atomic(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+
+
+# ------------------------------------------------------------------------------------------
+# the whole run
+
+
+@dataclass
+class RunSummary:
+    """What :func:`run_to_directory` did: outputs, files written, failed runs and notes."""
+
+    outputs: list = field(default_factory=list)
+    files: list = field(default_factory=list)
+    failures: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def _write_timeseries(output: ScenarioOutput, formats, directory: Path) -> list[Path]:
+    written = []
+    for name, run in output.runs.items():
+        if run.metrics["status"] != "completed":
+            continue
+        for kind in formats:
+            path = directory / output.name / f"{name}.{'csv' if kind == 'csv' else 'nc'}"
+            (write_csv if kind == "csv" else write_netcdf)(run.result, path)
+            written.append(path)
+    return written
+
+
+def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | None = None,
+                     log: Callable[[str], None] | None = None, report: bool | None = None) -> RunSummary:
+    """Run a scenario or a suite and write its files into ``out_dir`` (layout in ``docs/scenarios.md``).
+
+    Parameters
+    ----------
+    config : Scenario or Suite
+    out_dir : path-like
+        Created if missing. Stale ``metrics.json`` files are removed first.
+    progress : callable, optional
+        ``progress(done, total, label)``.
+    log : callable, optional
+        Receives one line per finished run and notes (e.g. a skipped report).
+    report : bool, optional
+        Override ``outputs.report`` (``False`` skips the figures and report files).
+
+    Returns
+    -------
+    RunSummary
+        ``failures`` lists ``"scenario/run: reason"`` for every failed run.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    suite = isinstance(config, Suite)
+    scenarios = config.scenarios if suite else (config,)
+    (out_dir / "metrics.json").unlink(missing_ok=True)
+    for scenario in scenarios:
+        (out_dir / scenario.name / "metrics.json").unlink(missing_ok=True)
+    summary = RunSummary()
+    total, step = scenario_run_count(config), 0
+    documents = {}
+    for scenario in scenarios:
+        output = run_scenario(scenario, progress=progress, step=step, total=total, log=log)
+        step += max(len(scenario.controllers), 1)
+        summary.outputs.append(output)
+        home = out_dir / scenario.name if suite else out_dir
+        resolved = home / "scenario.toml"
+        write_text_atomic(resolved, to_toml(scenario))
+        summary.files.append(resolved)
+        summary.files += _write_timeseries(output, scenario.outputs.timeseries, out_dir / "timeseries")
+        document = scenario_metrics(output)
+        summary.failures += [f"{scenario.name}/{name}: {entry['error']}" for name, entry in document["runs"].items()
+                             if entry["status"] != "completed"]
+        documents[scenario.name] = document
+        if suite:
+            _write_json(home / "metrics.json", document)
+            summary.files.append(home / "metrics.json")
+    wants_report = any(s.outputs.report for s in scenarios) if report is None else report
+    if wants_report:
+        try:
+            from ..report import write_report
+        except ImportError as error:
+            note = f"report skipped: robotadapt.report is not available ({error}); install the 'report' extra"
+            summary.notes.append(note)
+            if log:
+                log(note)
+        else:
+            summary.files += write_report(summary.outputs, out_dir)
+    if suite:
+        status = "failed" if any(d["status"] != "completed" for d in documents.values()) else "completed"
+        top = {"scenario": config.name, "kind": "suite", "status": status, "scenarios": documents}
+        if status == "failed":
+            top["failed_runs"] = summary.failures
+    else:
+        top = documents[config.name]
+    _write_json(out_dir / "metrics.json", top)
+    summary.files.append(out_dir / "metrics.json")
+    return summary

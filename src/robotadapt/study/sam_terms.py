@@ -1,0 +1,121 @@
+"""SAM-specific pieces of the study: the exact gravity basis of the constrained plant.
+
+With gravity along ``-z0`` the constrained complex SAM (``robotadapt.sam.complex_model``) has
+no gravity torque on ``theta1`` and, in the ``x`` row, the horizontal force (thesis-notes §5)::
+
+    G_r2(x) = theta_g * f_A(x),   f_A(x) = g d(sin theta2)/dx,   theta_g = m1 Lc1 + m2 (R - Lc2)
+
+for ``L1 = L2 = R``: the fixed-height constraint ``R s2 + R s23 = -Z`` makes the link-2 and
+payload terms collinear with ``f_A``, so the payload mass drops out. ``f_A`` needs only the
+plant's kinematics (``R, Z`` and the elbow branch), not its masses, which is what lets an
+adaptive law estimate ``theta_g`` with a single extra column
+(:func:`sam_gravity_basis`, :func:`augmented_simple_model`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .. import sam
+from ..model.augmented import AugmentedModel, BasisTerm
+
+GRAVITY_PARAMETER_NAME = "theta_g"
+"""Name of the lumped gravity parameter ``m1 Lc1 + m2 (R - Lc2)`` (kg m) in augmented models."""
+
+
+class _SinElevationRate(eqx.Module):
+    """``g d(sin theta2)/dx`` of the fixed-height constraint, elementwise over ``q (..., 2)``."""
+
+    constraint: sam.FixedHeightConstraint
+    g: float
+
+    def __call__(self, q, qd):
+        q = jnp.asarray(q, dtype=float)
+
+        def sin_elevation(position):
+            return jnp.sin(self.constraint.full_coordinates(position)[..., 1])
+
+        direction = jnp.zeros_like(q).at[..., 1].set(1.0)
+        return self.g * jax.jvp(sin_elevation, (q,), (direction,))[1]
+
+
+def sam_gravity_basis(R: float = sam.R_DEFAULT, Z: float = sam.Z_DEFAULT, branch: str = "elbow_up",
+                      g: float = sam.G_DEFAULT, name: str = GRAVITY_PARAMETER_NAME) -> BasisTerm:
+    """The exact gravity basis ``f_A(x) = g d(sin theta2)/dx`` on the ``x`` row (N per kg m).
+
+    Parameters
+    ----------
+    R, Z : float
+        Link length ``L1 = L2`` and depth of the hand below the shoulder (m) of the plant.
+    branch : {"elbow_up", "elbow_down"}
+    g : float
+        Gravitational acceleration (m/s^2).
+    name : str
+        Name of the coefficient (the lumped parameter ``theta_g``, kg m).
+
+    Returns
+    -------
+    BasisTerm
+        ``kind="gravity"`` on coordinate 1 (``x``); ``theta_g * f_A(x)`` is the plant's ``G_r2``.
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp, robotadapt as ra
+    >>> term = sam_gravity_basis()
+    >>> plant = ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE)
+    >>> q = jnp.array([0.0, 1.0])
+    >>> G = ra.gravity_vector(plant, q)
+    >>> theta_g = sam_gravity_parameter(ra.sam.TABLE_4_1_TRUE)
+    >>> bool(jnp.allclose(theta_g * term.function(q, jnp.zeros(2)), G[1]))
+    True
+    """
+    constraint = sam.FixedHeightConstraint(L1=R, L2=R, Z=Z, branch=branch)
+    return BasisTerm(name, 1, _SinElevationRate(constraint, float(g)), "gravity")
+
+
+def sam_gravity_parameter(params: Mapping[str, float], R: float = sam.R_DEFAULT) -> float:
+    """The lumped gravity parameter ``theta_g = m1 Lc1 + m2 (R - Lc2)`` (kg m) of a SAM parameter set.
+
+    104.355 kg m for Table 4.1 "True" and ``R = 1.5 m``; the payload ``m3`` does not enter.
+
+    Examples
+    --------
+    >>> round(sam_gravity_parameter(sam.TABLE_4_1_TRUE), 6)
+    104.355
+    """
+    p = sam.resolve_parameters(params)
+    return float(p["m1"] * p["Lc1"] + p["m2"] * (R - p["Lc2"]))
+
+
+def augmented_simple_model(params: Mapping[str, float] | None = None, *, gravity_nominal: float = 0.0,
+                           R: float = sam.R_DEFAULT, Z: float = sam.Z_DEFAULT, branch: str = "elbow_up",
+                           g: float = sam.G_DEFAULT) -> AugmentedModel:
+    """The thesis's simple model (eq 3.28/3.29) plus the adaptive gravity column ``theta_g f_A(x)``.
+
+    Parameters
+    ----------
+    params : mapping, optional
+        SAM parameters giving the nominal ``P`` (default Table 4.1 "Estimated").
+    gravity_nominal : float
+        Nominal ``theta_g`` (kg m), e.g. :func:`sam_gravity_parameter` of ``params``, or 0 for
+        a model that assumes a balanced arm.
+    R, Z, branch, g
+        The plant's geometry and gravity, as in :func:`sam_gravity_basis`.
+
+    Returns
+    -------
+    AugmentedModel
+        Parameters ``("Izz1+Iyy2", "m1*Lc1^2", "m2", "m3", "theta_g")``.
+
+    Examples
+    --------
+    >>> model = augmented_simple_model(sam.TABLE_4_2_ESTIMATED, gravity_nominal=84.0)
+    >>> model.parameter_names
+    ('Izz1+Iyy2', 'm1*Lc1^2', 'm2', 'm3', 'theta_g')
+    """
+    base = sam.simple_parameter_model(params, L2=Z, g=g)
+    return AugmentedModel(base, [sam_gravity_basis(R, Z, branch, g)], [float(gravity_nominal)])
