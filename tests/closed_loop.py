@@ -54,10 +54,17 @@ def no_event(plant) -> ParameterSchedule:
     return ParameterSchedule.steps(plant.parameters, [(DURATION / 2, plant.parameters)])
 
 
+def standard_noise(plant, noise=None) -> MeasurementNoise:
+    """``noise`` (default: none) with per-coordinate arrays of shape (n,), the one structure all runs share."""
+    noise = MeasurementNoise() if noise is None else noise
+    return MeasurementNoise(**{name: np.broadcast_to(np.asarray(getattr(noise, name)), (plant.n_dof,))
+                               for name in ("q_std", "qd_std", "q_quantum")})
+
+
 def run(plant, controller, reference, *, schedule=None, noise=None, torque_limit=TORQUE_LIMIT, **options):
     """:func:`robotadapt.sim.simulate` with the session's standard static structure."""
     return simulate(plant, controller, reference, schedule=no_event(plant) if schedule is None else schedule,
-                    noise=MeasurementNoise() if noise is None else noise, torque_limit=torque_limit, **options)
+                    noise=standard_noise(plant, noise), torque_limit=torque_limit, **options)
 
 
 @contextlib.contextmanager

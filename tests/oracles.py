@@ -7,8 +7,11 @@ Newton-Euler recursion on scalar tuples.
 * Kinematics: 4x4 homogeneous matrices, each DH row the product of four elementary
   transforms ``RotX(alpha) TransX(a) RotZ(theta) TransZ(d)`` (Craig eq 3.6).
 * Dynamics: the Lagrangian ``L = T - U`` with ``T = sum 1/2 m v_c.v_c + 1/2 w.(R I R^T) w``
-  (``w`` from ``Rdot R^T``) and ``U = -sum m g.p_c``; the equations of motion
-  ``tau = d2L/dqd2 qdd + d2L/dqd dq qd - dL/dq`` by JAX autodiff, or by sympy.
+  (``w = vee(Rdot R^T)``, velocities by forward-mode autodiff of the FK) and
+  ``U = -sum m g.p_c``; the equations of motion ``tau = d/dt dL/dqd - dL/dq`` by JAX autodiff,
+  or exactly by sympy in a polynomial ring (:func:`sympy_lagrange`).
+* The constrained 3R arm: its Lagrangian written directly in ``(theta1, x)`` through the IK
+  of eq 2.26 (:func:`reduced_mvg`).
 * Closed forms typed from the thesis (eqs 2.5, 2.8/2.9, 2.10, 2.26, 2.31, 2.35, 3.29, 4.6)
   and from ``docs/thesis-notes.md`` (3R closed form, errata).
 
@@ -138,6 +141,7 @@ def random_state(robot, rng, batch=()):
 # --------------------------------------------------------------------------------------
 
 TABLE_4_1_TRUE = dict(m1=89.3, m2=67.7, m3=10.0, Lc1=0.60, Lc2=0.75, Iyy1=45.0, Izz1=45.0, Iyy2=35.0, Izz2=35.0)
+"""Table 4.1, "True" row, typed from the thesis."""
 EXTRA_INERTIA = dict(Ixx1=3.0, Ixx2=2.0, Ixx3=0.4, Iyy3=0.7, Izz3=0.9)
 """Nonzero Ixx and a payload inertia (physical: triangle inequality holds) for harder tests."""
 
@@ -319,8 +323,8 @@ def _lagrange(padded, q, qd, qdd):
     return jax.vmap(partial(euler_lagrange, partial(lagrangian, padded)))(q, qd, qdd)
 
 
-def _batched(function, padded, q, qd, qdd, *static):
-    """``function(padded, q, qd, qdd, *static)`` on chunks of a fixed size (one compilation)."""
+def _batched(function, padded, q, qd, qdd, *extra):
+    """``function(padded, q, qd, qdd, *extra)`` on chunks of a fixed size (one compilation)."""
     q, qd, qdd = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (q, qd, qdd)))
     batch, width = q.shape[:-1], q.shape[-1]
     q, qd, qdd = (x.reshape(-1, width) for x in (q, qd, qdd))
@@ -329,20 +333,19 @@ def _batched(function, padded, q, qd, qdd, *static):
         chunk = [x[start:start + _BATCH] for x in (q, qd, qdd)]
         short = _BATCH - chunk[0].shape[0]
         chunk = [np.concatenate([x, np.zeros((short, width))]) for x in chunk]
-        out.append(np.asarray(function(padded, *chunk, *static))[: _BATCH - short])
+        out.append(np.asarray(function(padded, *chunk, *extra))[: _BATCH - short])
     return np.concatenate(out).reshape(batch + (width,))
 
 
-def _lagrange_padded(robot, q, qd, qdd, gravity=True):
+def robot_lagrange_id(robot, q, qd, qdd, gravity=True):
+    """Inverse dynamics ``tau`` of a :class:`Robot` by Euler-Lagrange; batched, shape (..., n_dof).
+
+    ``gravity=False`` drops the potential energy (``M qdd + V``).
+    """
     padded = pad(robot)
     padded = padded if gravity else _no_gravity(padded)
     q, qd, qdd = (_pad_q(x) for x in (q, qd, qdd))
     return _batched(_lagrange, padded, q, qd, qdd)[..., : robot.n_dof]
-
-
-def robot_lagrange_id(robot, q, qd, qdd):
-    """Inverse dynamics ``tau`` of a :class:`Robot` by Euler-Lagrange; batched, shape (..., n_dof)."""
-    return _lagrange_padded(robot, q, qd, qdd)
 
 
 def robot_lagrange_mvg(robot, q, qd):
@@ -356,11 +359,11 @@ def robot_lagrange_mvg(robot, q, qd):
     q, qd = np.broadcast_arrays(np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
     zero = np.zeros_like(q)
     unit = np.broadcast_to(np.eye(n), q.shape[:-1] + (n, n))
-    columns = _lagrange_padded(robot, np.broadcast_to(q[..., None, :], unit.shape), np.zeros(unit.shape), unit,
-                               gravity=False)
+    columns = robot_lagrange_id(robot, np.broadcast_to(q[..., None, :], unit.shape), np.zeros(unit.shape), unit,
+                                gravity=False)
     mass = np.swapaxes(columns, -1, -2)
-    coriolis = _lagrange_padded(robot, q, qd, zero, gravity=False)
-    gravity = _lagrange_padded(robot, q, zero, zero)
+    coriolis = robot_lagrange_id(robot, q, qd, zero, gravity=False)
+    gravity = robot_lagrange_id(robot, q, zero, zero)
     return mass, coriolis, gravity
 
 
@@ -728,9 +731,9 @@ def reduced_mvg(robot3r, qr, qdr, Z=1.372, R=1.5, sign=1.0):
     free = _no_gravity(padded)
     zero = np.zeros_like(qr)
     unit = np.broadcast_to(np.eye(2), qr.shape[:-1] + (2, 2))
-    static = (Z, R, float(sign))
+    geometry = (float(Z), float(R), float(sign))  # traced: one compilation for every branch and size
     columns = _batched(_reduced_id, free, np.broadcast_to(qr[..., None, :], unit.shape), np.zeros(unit.shape), unit,
-                       *static)
-    coriolis = _batched(_reduced_id, free, qr, qdr, zero, *static)
-    gravity = _batched(_reduced_id, padded, qr, zero, zero, *static)
+                       *geometry)
+    coriolis = _batched(_reduced_id, free, qr, qdr, zero, *geometry)
+    gravity = _batched(_reduced_id, padded, qr, zero, zero, *geometry)
     return np.swapaxes(columns, -1, -2), coriolis, gravity

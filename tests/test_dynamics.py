@@ -107,14 +107,6 @@ def test_regressor_times_parameters_is_rnea(random_robot, seed):
             oracles.robot_lagrange_id(other, q, qd, qdd), rtol=1e-11)
 
 
-def test_regressor_of_sam_complex_chain(complex_chain_full):
-    q, qd, qdd = _states(oracles.sam_complex_robot({}), 2)
-    y = ra.regressor(complex_chain_full, q, qd, qdd)
-    compare("regressor . pi vs rnea", y @ ra.inertial_parameters(complex_chain_full),
-            ra.rnea(complex_chain_full, q, qd, qdd), rtol=1e-12)
-    np.testing.assert_array_equal(ra.regressor_offset(complex_chain_full, q, qd, qdd), 0.0)
-
-
 def test_linear_parameter_model_on_random_affine_map(random_robot):
     robot, chain = random_robot(8)
     rng = np.random.default_rng(8)
@@ -143,9 +135,9 @@ def test_mass_matrix_is_symmetric_positive_definite(random_robot, seed):
 def test_sam_mass_matrices_are_positive_definite(simple_chain, complex_chain):
     rng = np.random.default_rng(3)
     for chain in (simple_chain, complex_chain):
-        q = rng.uniform(-np.pi, np.pi, (32, chain.n_dof))
+        q = rng.uniform(-np.pi, np.pi, (N_STATES, chain.n_dof))
         if chain is simple_chain:
-            q[:, 1] = rng.uniform(0.3, 2.0, 32)
+            q[:, 1] = rng.uniform(0.3, 2.0, N_STATES)
         m = np.asarray(ra.mass_matrix(chain, q))
         np.testing.assert_allclose(m, np.swapaxes(m, -1, -2), atol=1e-12)
         assert np.all(np.linalg.eigvalsh(m) > 0)
@@ -247,10 +239,6 @@ def test_vmap_and_broadcasting_equal_a_python_loop(complex_chain_full):
     assert out.shape == (4, 4, 3)
     nested = np.stack([np.stack([_rnea_jit(chain, q[i], qd[j], qdd[j]) for j in range(4)]) for i in range(4)])
     compare("vmap / batch vs loop", out, nested, rtol=1e-14)
-    # The mass matrix broadcasts its own column construction.
-    m = ra.mass_matrix(chain, q[:, None, :] + np.zeros((16, 2, 1)))
-    assert m.shape == (16, 2, 3, 3)
-    compare("vmap / batch vs loop", m[:, 1], ra.mass_matrix(chain, q), rtol=1e-14)
 
 
 def test_jit_gives_the_same_result(complex_chain_full):

@@ -1,9 +1,11 @@
 """The report layer (robotadapt.report) on real short simulations.
 
-Scenario outputs are built from closed-loop runs of the SAM controllers (computed torque and
-the Spong-Ortega adaptive law on the thesis's simple parameter model) against a plant, with
-a payload step. Two plants: the RP chain at the Table 4.1 "True" values (fast core) and the
-constrained 3R model of the thesis (``slow``: its compilation takes minutes on a small CPU).
+Scenario outputs are built from closed-loop runs of the SAM controllers (computed torque on
+the simple RP model and the Spong-Ortega adaptive law on the thesis's lumped parameters, both
+at the Table 4.2 estimate) against a plant, with a payload step. The runs go through
+``closed_loop.run`` so that they share the session's compiled loops. Two plants: the RP chain
+at the Table 4.1 "True" values (fast core) and the constrained 3R model of the thesis
+(``slow``: it compiles for minutes on a small CPU).
 
 Oracles: the report's files are checked with independent readers (the PNG signature and
 chunks, ``xml.etree`` for SVG, ``html.parser`` for the page); its numbers against the
@@ -27,9 +29,9 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
+import closed_loop as cl
 import oracles
 import robotadapt as ra
-from robotadapt import reference as rf
 from robotadapt import report
 from robotadapt.errors import ConfigError
 from robotadapt.report import data as report_data
@@ -37,12 +39,10 @@ from robotadapt.report import document, figures, writer
 from robotadapt.sim.metrics import parameter_change, tracking_metrics
 from robotadapt.study import Claim, RunRecord, ScenarioOutput
 
-DT = 0.002
-DURATION = 0.3
-EVENT_TIME = 0.15
+EVENT_TIME = cl.DURATION / 2
 PAYLOAD = 225.0
-KP, KV, PSI = 36.28, 8.517, 2.0
-GAMMA = [1.0, 1.0, 200.0, 200.0]
+KP, KV, PSI = cl.KP, cl.KV, cl.PSI
+GAMMA = [1.0, 1.0, 50.0, 50.0]
 
 # The thesis's figures (Chapter 4 list of figures), by case and controller: typed from the thesis.
 THESIS_FIGURES_BY_CASE = {
@@ -147,19 +147,19 @@ def make_plant(kind, params=ra.sam.TABLE_4_1_TRUE):
 
 
 def build_runs(plant, reference, schedule, event_time):
-    model = ra.sam.simple_parameter_model(ra.sam.TABLE_4_2_ESTIMATED)
+    estimate = ra.sam.TABLE_4_2_ESTIMATED
     controllers = {
-        "computed_torque": ("computed_torque", ra.ComputedTorque(model, KP, KV)),
-        "adaptive": ("spong_ortega", ra.SpongOrtegaAdaptive(model, KP, KV, PSI, ra.AdaptationLaw(GAMMA))),
+        "computed_torque": ("computed_torque", ra.ComputedTorque(ra.sam.simple_chain(estimate), KP, KV)),
+        "adaptive": ("spong_ortega", ra.SpongOrtegaAdaptive(ra.sam.simple_parameter_model(estimate), KP, KV, PSI,
+                                                             ra.AdaptationLaw(GAMMA))),
     }
     runs = {}
     for name, (kind, controller) in controllers.items():
-        result = ra.simulate(plant, controller, reference, schedule=schedule)
+        result = cl.run(plant, controller, reference, schedule=schedule)
         metrics = {"controller": kind, **tracking_metrics(result, plant)}
         if controller.is_adaptive:
             metrics["final_parameters"] = dict(zip(result.parameter_names, np.asarray(result.estimates)[-1].tolist()))
-            metrics["payload_change_estimate_kg"] = parameter_change(result, {"m2": 1.0, "m3": 1.0}, event_time,
-                                                                     average_over=0.05)
+            metrics["payload_change_estimate_kg"] = parameter_change(result, {"m2": 1.0, "m3": 1.0}, event_time)
         runs[name] = RunRecord(name, kind, plant, schedule, controller, result, metrics)
     return runs
 
@@ -170,7 +170,7 @@ class Study:
     def __init__(self, kind, out_dir):
         self.kind = kind
         self.plant = make_plant(kind)
-        self.reference = rf.sinusoids([0.3, 0.2], [1.0, 1.5], offset=[0.0, 1.2], duration=DURATION, dt=DT)
+        self.reference = cl.exciting_reference()
         self.step = ra.payload_schedule(self.plant, [(EVENT_TIME, PAYLOAD)])
         # A "step" to the same payload: no change, same array shapes (no recompilation).
         self.constant = ra.payload_schedule(self.plant, [(EVENT_TIME, 10.0)])
@@ -184,9 +184,9 @@ class Study:
                 "model-comparison", "Simple against complex model along the desired trajectory.", {},
                 self.reference, {},
                 extras={"model_comparison": report.model_comparison_series(
-                    ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_TRUE), self.plant, self.reference, points=40)}),
+                    ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_TRUE), self.plant, self.reference)}),
             ScenarioOutput(
-                "case2-constant", "Constant parameters (Table 4.2 estimate).", {"case": 2, "dt": DT},
+                "case2-constant", "Constant parameters (Table 4.2 estimate).", {"case": 2, "dt": cl.DT},
                 self.reference, case2,
                 claims=[Claim("Fig. 4.5", "computed-torque error ten times the adaptive one", "10x", "1.0x",
                               "partly reproduced", "too short a run"), shared]),
@@ -342,7 +342,8 @@ def test_figure_captions_carry_the_thesis_numbers(study):
 
 def test_runs_table_states_gains_adaptation_and_events(study):
     text = (study.out_dir / "report.md").read_text(encoding="utf-8")
-    assert f"kp = [{KP:.4g}, {KP:.4g}]" in text and f"kv = [{KV:.4g}, {KV:.4g}]" in text
+    assert "kp = [" + ", ".join(f"{k:.4g}" for k in KP) + "]" in text
+    assert "kv = [" + ", ".join(f"{k:.4g}" for k in KV) + "]" in text
     assert "law.gamma = [" + ", ".join(f"{g:.4g}" for g in GAMMA) + "]" in text
     assert "m_payload 10 → 225" in text
     assert '"mass_kg": 225.0' in text   # the resolved configuration
@@ -357,7 +358,7 @@ def test_runs_table_states_gains_adaptation_and_events(study):
 def test_model_comparison_series_matches_the_oracles_and_direct_mvg(study):
     series = study.output("model-comparison").extras["model_comparison"]
     reference = study.reference
-    assert series["t"].shape == (40,) and series["t"][0] == 0.0 and series["t"][-1] == pytest.approx(DURATION)
+    assert series["t"].shape == (report.TERM_POINTS,) and series["t"][0] == 0.0 and series["t"][-1] == pytest.approx(cl.DURATION)
     index = np.searchsorted(np.asarray(reference.t), series["t"])
     np.testing.assert_array_equal(series["q"], np.asarray(reference.q)[index])
     M, V = eq_2_9_lumped(ra.sam.simple_parameters(ra.sam.TABLE_4_1_TRUE), series["q"], series["qd"])
@@ -368,7 +369,7 @@ def test_model_comparison_series_matches_the_oracles_and_direct_mvg(study):
     for term, value in zip("MVG", expected):
         oracles.compare(f"report: complex series {term} vs oracle ({study.kind})", series["complex"][term], value,
                         rtol=1e-9)
-    for k in (0, 17, 39):   # direct calls, one state at a time
+    for k in (0, 250, report.TERM_POINTS - 1):   # direct calls, one state at a time
         for name, model in (("simple", ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_TRUE)), ("complex", study.plant)):
             direct = ra.mvg(model, series["q"][k], series["qd"][k])
             for term, value in zip("MVG", direct):
@@ -377,7 +378,7 @@ def test_model_comparison_series_matches_the_oracles_and_direct_mvg(study):
 
 def test_dynamic_terms_follow_the_estimate_and_the_schedule(study):
     run = study.output("case3-step").runs["adaptive"]
-    terms = report.run_dynamic_terms(run, points=25)
+    terms = report.run_dynamic_terms(run)
     t = terms["t"]
     index = np.searchsorted(np.asarray(run.result.t), t)
     q, qd = np.asarray(run.result.q)[index], np.asarray(run.result.qd)[index]
@@ -397,7 +398,7 @@ def test_dynamic_terms_follow_the_estimate_and_the_schedule(study):
 
 def test_cartesian_paths_are_the_end_effector_positions(study):
     run = study.output("case3-step").runs["computed_torque"]
-    paths = report.run_cartesian_paths(run, points=30, event_times=[EVENT_TIME])
+    paths = report.run_cartesian_paths(run, event_times=[EVENT_TIME])
     index = np.searchsorted(np.asarray(run.result.t), paths["t"])
     depth = -ra.sam.Z_DEFAULT   # RP: frame {3} at L2 = Z below frame {2}; 3R: the hand at depth Z
     for key, q in (("desired", run.result.q_desired), ("actual", run.result.q)):

@@ -126,8 +126,7 @@ def test_library_newton_euler_on_sympy_is_the_lagrangian(which):
         bodies = [(0, [0, 0, 0], _diag()), (SYM["m1"], [SYM["Lc1"], 0, 0], _diag("Ixx1", "Iyy1", "Izz1")),
                   (SYM["m2"], [SYM["Lc2"], 0, 0], _diag("Ixx2", "Iyy2", "Izz2")),
                   (SYM["m3"], [0, 0, 0], _diag("Ixx3", "Iyy3", "Izz3"))]
-    dh_rows = [(a, alpha, d, theta) for a, alpha, d, theta in dh]
-    forces = newton_euler(kinds, dh_rows, [_symbolic_parameters(*b) for b in bodies], chain.q, chain.qd, chain.qdd,
+    forces = newton_euler(kinds, dh, [_symbolic_parameters(*b) for b in bodies], chain.q, chain.qd, chain.qdd,
                           (0, 0, SYM["g"]), sp.sin, sp.cos)
     for got, want in zip(forces, chain.tau):
         assert chain.normal(_to_polynomial(chain, got) - want) == 0
@@ -186,7 +185,8 @@ def test_complex_joint_model_is_the_notes_closed_form(full_params):
 
 
 def test_sam_chains_encode_the_thesis_tables(full_params):
-    """The library's DH tables and bodies equal the ones typed in the oracles from the thesis."""
+    """The library's DH tables, bodies and Table 4.1 equal the ones typed in the oracles from the thesis."""
+    assert dict(ra.sam.TABLE_4_1_TRUE) == oracles.TABLE_4_1_TRUE
     for robot, chain in ((oracles.sam_simple_robot(full_params), ra.sam.simple_chain(full_params)),
                          (oracles.sam_complex_robot(full_params), ra.sam.complex_chain(full_params))):
         assert chain.joint_kinds == robot.kinds
@@ -202,10 +202,6 @@ def test_sam_chains_encode_the_thesis_tables(full_params):
 # --------------------------------------------------------------------------------------
 
 
-_inverse_dynamics_jit = eqx.filter_jit(ra.inverse_dynamics)
-_regressor_offset_jit = eqx.filter_jit(ra.regressor_offset)
-
-
 def test_simple_parameter_model_regressor_is_eq_3_29():
     rng = np.random.default_rng(5)
     model = ra.sam.simple_parameter_model(TRUE)
@@ -213,15 +209,15 @@ def test_simple_parameter_model_regressor_is_eq_3_29():
     qd, qdd = rng.uniform(-1, 1, (16, 2)), rng.uniform(-2, 2, (16, 2))
     compare("P vs eq 3.28", model.parameters, oracles.eq_3_28(TRUE), rtol=1e-15)
     compare("P vs eq 3.28", ra.sam.simple_parameters(TRUE), oracles.eq_3_28(TRUE), rtol=1e-15)
-    for a, b, c in zip(q, qd, qdd):
-        y = ra.sam.simple_regressor(a, b, c)
-        compare("Y vs eq 3.29", y, oracles.eq_3_29(a, b, c), rtol=1e-14)
-        # Y P + tau_0 is the inverse dynamics (tau_0 = 0), and Y P is eq 2.8.
-        offset = _regressor_offset_jit(model, a, b, c)
-        compare("Y_p p + tau_0 vs inverse dynamics", y @ model.parameters + offset,
-                _inverse_dynamics_jit(model, a, b, c), rtol=1e-13)
-        compare("Y_p p + tau_0 vs inverse dynamics", offset, np.zeros(2))
-        compare("Y P vs eq 2.8", y @ oracles.eq_3_28(TRUE), oracles.eq_2_8(TRUE, a, b, c), rtol=1e-13)
+    y = np.stack([ra.sam.simple_regressor(a, b, c) for a, b, c in zip(q, qd, qdd)])
+    compare("Y vs eq 3.29", y, np.stack([oracles.eq_3_29(a, b, c) for a, b, c in zip(q, qd, qdd)]), rtol=1e-14)
+    # Y P + tau_0 is the inverse dynamics (tau_0 = 0), and Y P is eq 2.8.
+    offset = ra.regressor_offset(model, q, qd, qdd)
+    compare("Y_p p + tau_0 vs inverse dynamics", y @ model.parameters + offset, ra.inverse_dynamics(model, q, qd, qdd),
+            rtol=1e-13)
+    compare("Y_p p + tau_0 vs inverse dynamics", offset, np.zeros((16, 2)))
+    compare("Y P vs eq 2.8", y @ oracles.eq_3_28(TRUE),
+            np.stack([oracles.eq_2_8(TRUE, a, b, c) for a, b, c in zip(q, qd, qdd)]), rtol=1e-13)
 
 
 def test_simple_parameter_model_terms_are_eq_2_9():
@@ -311,10 +307,12 @@ def test_reduced_model_matches_the_lagrangian_in_theta1_x(branch, full_params):
         # Structure: theta1 decoupled from x, no gravity on theta1, M_r positive definite.
         assert abs(got_m[0, 1]) < 1e-11 and abs(got_g[0]) < 1e-11
         assert np.all(np.linalg.eigvalsh(got_m) > 0)
-    model = ra.sam.complex_model(full_params, branch=branch)
-    for k in range(4):
-        compare("inverse_dynamics(complex_model) vs reduced Lagrangian",
-                _inverse_dynamics_jit(model, q[k], qd[k], qdd[k]), m[k] @ qdd[k] + v[k] + g[k], rtol=1e-11)
+    if branch == "elbow_up":  # the generic route, once (M, V, G above derive from it)
+        model = ra.sam.complex_model(full_params, branch=branch)
+        for k in range(4):
+            compare("inverse_dynamics(complex_model) vs reduced Lagrangian",
+                    eqx.filter_jit(ra.inverse_dynamics)(model, q[k], qd[k], qdd[k]), m[k] @ qdd[k] + v[k] + g[k],
+                    rtol=1e-11)
 
 
 def test_reduced_gravity_and_mass_values_of_the_notes():

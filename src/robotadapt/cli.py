@@ -14,7 +14,7 @@ import sys
 
 from .errors import RobotadaptError
 
-SUBCOMMANDS = ("derive",)
+SUBCOMMANDS = ("run", "list", "show", "derive")
 """Modules of :mod:`robotadapt.commands`, in the order ``--help`` lists them."""
 
 

@@ -121,9 +121,10 @@ def terms_along(model, q, qd, params=None) -> dict:
     Examples
     --------
     >>> import numpy as np, robotadapt as ra
-    >>> terms = terms_along(ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE), np.array([[0.0, 1.0]]), np.zeros((1, 2)))
-    >>> round(float(terms["M"][0, 1, 1]), 6)   # m2 + m3 (eq 2.9)
-    77.7
+    >>> q = np.stack([np.zeros(5), np.linspace(0.5, 1.5, 5)], axis=-1)
+    >>> terms = terms_along(ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE), q, np.zeros((5, 2)))
+    >>> [round(float(m), 6) for m in terms["M"][:, 1, 1]]   # m2 + m3 (eq 2.9)
+    [77.7, 77.7, 77.7, 77.7, 77.7]
     """
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)

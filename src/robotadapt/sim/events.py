@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.chain import Chain
+from ..model.linear import LinearParameterModel
 
 
 class ParameterSchedule(eqx.Module):
@@ -60,6 +61,12 @@ def _chain_of(model):
     """The :class:`Chain` at the bottom of a stack of wrapped models, and the path to it."""
     path = []
     while not isinstance(model, Chain):
+        if isinstance(model, LinearParameterModel):
+            raise ModelError(
+                f"a LinearParameterModel's parameters are its own vector {model.parameter_names}, not its "
+                "chain's link masses, so loading a link would not change them; set the mass entry of that "
+                "vector directly (e.g. with ParameterSchedule.steps)"
+            )
         if not hasattr(model, "base"):
             raise ModelError(f"{type(model).__name__} is not built on a Chain, so it has no links to load")
         path.append("base")
@@ -71,7 +78,9 @@ def with_link_mass(model, link: int, mass):
     """Parameters of ``model`` with the body of chain link ``link`` given mass ``mass`` (kg).
 
     The body keeps its COM and its inertia about the COM; e.g. the SAM payload is the last
-    link. Works for a :class:`Chain` and for models built on one (constrained, augmented).
+    link. Works for a :class:`Chain` and for models that pass a chain's parameters through
+    (constrained, augmented); a :class:`~robotadapt.model.linear.LinearParameterModel` is
+    refused, since its parameters are its own lumped vector.
 
     Returns
     -------

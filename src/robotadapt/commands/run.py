@@ -1,0 +1,109 @@
+"""``robotadapt run SCENARIO --out DIR``: run a scenario or suite and write its results.
+
+``SCENARIO`` is a built-in name (``robotadapt list``) or a TOML file (``docs/scenarios.md``).
+Into ``DIR`` go the resolved scenario (``scenario.toml``), the time series of every run
+(``timeseries/<scenario>/<run>.csv`` and ``.nc``), the report (``report.html``,
+``report.md``, ``figures/``) and, written last, ``metrics.json``. Exit status: 0 when every
+run completed, 1 when a simulation failed (its reason is on stderr and in
+``metrics.json``), 2 for an invalid scenario or any other error.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from ..config import load, parse_override
+from ..errors import ConfigError
+
+EXIT_RUN_FAILED = 1
+EXIT_ERROR = 2
+
+
+def add_override_options(parser) -> None:
+    """``--duration`` and ``--set KEY=VALUE`` (shared by ``run`` and ``show``)."""
+    parser.add_argument("--duration", type=float, metavar="SECONDS",
+                        help="override simulation.duration (s) of the scenario (of every scenario of a suite); "
+                             "it must stay a whole number of sample periods and after every event")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override any key of the scenario before validation, e.g. --set plant.gravity=balanced "
+                             "or --set 'controllers[2].adaptation.gamma=[1e4, 1e4, 1e5, 1e5]' (VALUE in TOML "
+                             "syntax; repeatable; applies to every scenario of a suite)")
+
+
+def overrides_of(args) -> dict:
+    """The overrides given on the command line as ``{key path: value}``."""
+    overrides = dict(parse_override(text) for text in args.overrides)
+    if args.duration is not None:
+        overrides["simulation.duration"] = args.duration
+    return overrides
+
+
+def register(subparsers) -> None:
+    """Add the ``run`` subcommand to ``subparsers``."""
+    parser = subparsers.add_parser(
+        "run",
+        help="run a scenario (built-in name or TOML file) and write metrics, time series and the report",
+        description=__doc__.split("\n\n", 1)[1].replace("``", "'"),
+    )
+    parser.add_argument("scenario", metavar="SCENARIO",
+                        help="a built-in scenario or suite name (see `robotadapt list`), or a path to a TOML file")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output directory (created if missing; an old metrics.json there is removed first)")
+    add_override_options(parser)
+    parser.add_argument("--no-report", dest="report", action="store_const", const=False, default=None,
+                        help="skip the figures and report.html/report.md (faster); metrics and time series are "
+                             "still written")
+    parser.add_argument("--no-progress", dest="progress", action="store_false",
+                        help="do not draw the progress bar on stderr")
+    parser.add_argument("--quiet", action="store_true",
+                        help="print nothing on success (errors and failures still go to stderr)")
+    parser.set_defaults(handler=run)
+
+
+class ProgressBar:
+    """A text progress bar on a stream: redrawn in place on a terminal, one line per step otherwise."""
+
+    def __init__(self, stream=sys.stderr, width: int = 28):
+        self.stream = stream
+        self.width = width
+        self.started = time.perf_counter()
+        self.interactive = hasattr(stream, "isatty") and stream.isatty()
+
+    def __call__(self, done: int, total: int, label: str) -> None:
+        filled = int(round(self.width * done / max(total, 1)))
+        elapsed = time.perf_counter() - self.started
+        line = (f"[{'#' * filled}{'-' * (self.width - filled)}] {done}/{total} "
+                f"{int(elapsed) // 60:02d}:{int(elapsed) % 60:02d} {label}")
+        if self.interactive:
+            self.stream.write("\r\033[K" + line + ("\n" if done >= total else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def run(args) -> int:
+    """Run ``args.scenario`` into ``args.out``; returns the exit status."""
+    from ..study.runner import run_to_directory
+
+    config = load(args.scenario, overrides_of(args))
+    progress = ProgressBar() if args.progress and not args.quiet else None
+
+    def log(line: str) -> None:
+        if not args.quiet:
+            print(line, file=sys.stderr if progress is not None else sys.stdout, flush=True)
+
+    try:
+        summary = run_to_directory(config, args.out, progress=progress, log=log, report=args.report)
+    except OSError as error:
+        raise ConfigError(f"cannot write the results into {args.out!r}: {error.strerror or error}") from None
+    for note in summary.notes:
+        print(f"robotadapt run: note: {note}", file=sys.stderr)
+    if not summary.ok:
+        for failure in summary.failures:
+            print(f"robotadapt run: error: run failed: {failure}", file=sys.stderr)
+        print(f"robotadapt run: {len(summary.failures)} run(s) failed; see {args.out}/metrics.json", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    if not args.quiet:
+        print(f"wrote {len(summary.files)} files to {args.out} (metrics: {args.out}/metrics.json)")
+    return 0
