@@ -36,11 +36,6 @@ def complex_chain(true_params):
 
 
 @pytest.fixture(scope="session")
-def simple_chain_full(full_params):
-    return ra.sam.simple_chain(full_params)
-
-
-@pytest.fixture(scope="session")
 def complex_chain_full(full_params):
     return ra.sam.complex_chain(full_params)
 

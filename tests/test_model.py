@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -111,8 +113,8 @@ def test_models_are_immutable_pytrees(true_params):
     assert float(chain.links[3].mass) == 10.0 and float(heavier.links[3].mass) == 20.0
     leaves = jax.tree_util.tree_leaves(chain)
     assert all(isinstance(leaf, jax.Array) for leaf in leaves)
-    with pytest.raises(Exception):
-        chain.links[0].mass = 1.0  # frozen dataclass
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        chain.links[0].mass = 1.0
 
 
 # --------------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ import base64
 import doctest
 import re
 import struct
+import time
 import zlib
 from html.parser import HTMLParser
 from pathlib import Path
@@ -155,8 +156,9 @@ def build_runs(plant, reference, schedule, event_time):
     }
     runs = {}
     for name, (kind, controller) in controllers.items():
+        started = time.perf_counter()
         result = cl.run(plant, controller, reference, schedule=schedule)
-        metrics = {"controller": kind, **tracking_metrics(result, plant)}
+        metrics = {"controller": kind, **tracking_metrics(result, plant), "wall_time_s": time.perf_counter() - started}
         if controller.is_adaptive:
             metrics["final_parameters"] = dict(zip(result.parameter_names, np.asarray(result.estimates)[-1].tolist()))
             metrics["payload_change_estimate_kg"] = parameter_change(result, {"m2": 1.0, "m3": 1.0}, event_time)
@@ -265,6 +267,10 @@ def test_html_parses_and_every_reference_resolves(study):
 def test_markdown_references_resolve(study):
     text = (study.out_dir / "report.md").read_text(encoding="utf-8")
     targets = re.findall(r"\]\(([^)]+)\)", text)
+    headings = {re.sub(r"[^\w\- ]", "", line.lstrip("#").strip().lower()).replace(" ", "-")
+                for line in text.splitlines() if line.startswith("#")}
+    anchors = [t[1:] for t in targets if t.startswith("#")]
+    assert anchors and set(anchors) <= headings, set(anchors) - headings
     files = [t for t in targets if not t.startswith("#")]
     assert files, "report.md references no figure"
     for target in files:
@@ -300,7 +306,9 @@ def test_metric_numbers_in_the_html_equal_the_metrics(study):
                 assert float(exact) == value, (key, exact, value)
                 assert float(shown) == pytest.approx(value, rel=5e-4), (key, shown, value)
                 checked += 1
-    assert checked == 4 * (2 * 2 + 1) + 2 * (4 + 1)   # 4 runs: errors, Cartesian; 2 adaptive: parameters, payload
+    # 4 runs: errors, Cartesian error, wall time; 2 adaptive runs: final parameters, payload change
+    assert checked == 4 * (2 * 2 + 1 + 1) + 2 * (4 + 1)
+    assert "wall time (s)" in (study.out_dir / "report.md").read_text(encoding="utf-8")
 
 
 def test_claims_table_holds_every_claim_and_verdict(study):

@@ -61,7 +61,8 @@ def test_gravity_basis_is_the_plants_gravity(R, Z, rng):
         q = jnp.stack([jnp.zeros_like(X), jnp.asarray(X)], axis=-1)
         gravity = np.asarray(gravity_vector(plant, q))
         basis = np.asarray(basis_values(sam_gravity_basis(R, Z), q))
-        theta_g = sam_gravity_parameter(params, R)
+        theta_g = params["m1"] * params["Lc1"] + params["m2"] * (R - params["Lc2"])  # thesis-notes §5
+        assert sam_gravity_parameter(params, R, Z) == pytest.approx(theta_g, rel=1e-12)
         assert np.abs(gravity[:, 0]).max() < 1e-9
         np.testing.assert_allclose(theta_g * basis, gravity[:, 1], rtol=1e-10, atol=1e-9)
     np.testing.assert_allclose(basis, _closed_form_f_a(X, R, Z, 9.81), rtol=1e-10)

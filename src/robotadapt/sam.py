@@ -28,13 +28,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from .dynamics.terms import mvg, regressor
-
-_mvg = eqx.filter_jit(mvg)  # eager calls of the constrained model are slow op by op
-_regressor = eqx.filter_jit(regressor)
 from .errors import ModelError
 from .model.chain import Chain, Link
 from .model.constrained import AbstractConstraint, ConstrainedModel
 from .model.linear import LinearParameterModel
+
+# Eager (op-by-op) evaluation of the constrained model is slow; the public functions compile once.
+_mvg = eqx.filter_jit(mvg)
+_regressor = eqx.filter_jit(regressor)
 
 R_DEFAULT = 1.5
 """Link length ``R = L1 = L2`` of the 3R model (m). An assumption: the thesis gives none."""

@@ -594,7 +594,7 @@ def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
     gravity_nominal = reader.number("gravity_nominal", None, unit="kg m")
     if model == "sam-simple-augmented":
         if gravity_nominal is None:
-            gravity_nominal = sam_gravity_parameter(parameters, plant.R) if gravity == "as-derived" else 0.0
+            gravity_nominal = sam_gravity_parameter(parameters, plant.R, plant.Z, plant.branch) if gravity == "as-derived" else 0.0
     elif gravity_nominal is not None:
         raise reader.error("gravity_nominal", 'no gravity_nominal for model "sam-simple" (it has no gravity term); '
                                               'use model = "sam-simple-augmented"', gravity_nominal)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -184,8 +185,23 @@ def _markdown_text(text: str) -> str:
     return str(text).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
 
 
+def heading_slug(text: str) -> str:
+    """The anchor Markdown renderers (GitHub, GitLab, Pandoc's gfm) give a heading.
+
+    Examples
+    --------
+    >>> heading_slug("Scenario thesis-case3 (balanced)")
+    'scenario-thesis-case3-balanced'
+    """
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+
+
 def render_markdown(blocks, title: str) -> str:
-    """The blocks as Markdown; figures are images referenced by their relative PNG paths."""
+    """The blocks as Markdown; figures are images referenced by their relative PNG paths.
+
+    Links to a heading's anchor (``#claims``) become links to the heading's Markdown slug.
+    """
+    slugs = {f"#{b.anchor}": f"#{heading_slug(b.text)}" for b in blocks if isinstance(b, Heading) and b.anchor}
     parts = [f"# {title}", ""]
     for block in blocks:
         if isinstance(block, Heading):
@@ -193,7 +209,8 @@ def render_markdown(blocks, title: str) -> str:
         elif isinstance(block, Paragraph):
             parts += [block.text, ""]
         elif isinstance(block, Links):
-            parts += [f"* [{text}]({href})" if href else f"* {text}" for text, href in block.items] + [""]
+            parts += [f"* [{text}]({slugs.get(href, href)})" if href else f"* {text}"
+                      for text, href in block.items] + [""]
         elif isinstance(block, Table):
             parts += [f"**{block.caption}**", "",
                       "| " + " | ".join(_markdown_text(h) for h in block.header) + " |",

@@ -292,6 +292,23 @@ def _named(values, names) -> dict:
     return dict(zip(names, values))
 
 
+_UNIT_SUFFIXES = {"_m": "m", "_s": "s", "_kg": "kg", "_rad": "rad", "_n": "N"}
+
+
+def _metric_header(key: str) -> str:
+    """A metric's key as a column header, its unit suffix in parentheses.
+
+    Examples
+    --------
+    >>> _metric_header("max_cartesian_error_after_last_event_m"), _metric_header("wall_time_s")
+    ('max cartesian error after last event (m)', 'wall time (s)')
+    """
+    for suffix, unit in _UNIT_SUFFIXES.items():
+        if key.lower().endswith(suffix):
+            return key[: -len(suffix)].replace("_", " ") + f" ({unit})"
+    return key.replace("_", " ")
+
+
 _KNOWN_METRICS = ("controller", "max_abs_error", "rms_error", "max_cartesian_error_m", "final_parameters",
                   "payload_change_estimate_kg")
 
@@ -325,7 +342,7 @@ def metrics_tables(output: ScenarioOutput) -> list[Table]:
             if key not in _KNOWN_METRICS and key not in others and np.ndim(value) == 0 and \
                     isinstance(np.asarray(value).item(), (int, float)):
                 others.append(key)
-    columns += [(key, (key,)) for key in others]
+    columns += [(_metric_header(key), (key,)) for key in others]
 
     rows = []
     for key, run in output.runs.items():

@@ -1,24 +1,33 @@
 """Evaluate a JAX function element by element: every small array becomes a tuple of scalars.
 
-The closed loop works on tiny arrays (2 coordinates, 3-vectors, 2x2 matrices). On the CPU,
-XLA turns each operation on such arrays into its own kernel, and inside a ``lax.scan`` the
-cost of launching thousands of tiny kernels per sample dwarfs the arithmetic. Under ``vmap``
-the arrays become ``(batch, 2)``, ``(batch, 2, 2)``... whose short minor dimensions defeat
-vectorisation.
+Why
+---
+The closed loop works on tiny arrays (2 coordinates, 3-vectors, 2x2 matrices). Compiled by
+XLA for the CPU as they are, each operation on such arrays is a kernel of its own; under
+``vmap`` they become ``(batch, 2)``, ``(batch, 2, 2)``... arrays whose short minor dimensions
+defeat vectorisation. :func:`scalarize` removes both problems without rewriting the physics:
+it traces a function to a jaxpr once and re-evaluates the jaxpr with every array replaced by
+a NumPy object array of *scalars*.
 
-:func:`scalarize` removes both problems without rewriting the physics. It traces a function
-to a jaxpr once and re-evaluates that jaxpr with every array replaced by a NumPy object
-array of *scalars*: elementwise operations are applied scalar by scalar, structural ones
-(``reshape``, ``slice``, ``concatenate``, ``transpose``, ``broadcast``, ``stack``) only move
-references and cost nothing, contractions (``dot_general``, reductions) are expanded into
-sums of products. What reaches XLA is one flat graph of scalar operations that fuses into a
-few kernels; under ``vmap`` every scalar becomes one contiguous ``(batch,)`` vector.
-
-Values known at trace time (the literal ``0`` and ``1`` of unit vectors, identity matrices,
-zero velocities of a mass-matrix column) are folded: ``0 * x -> 0``, ``1 * x -> x``,
-``x + 0 -> x``. This is where a mass matrix computed as inverse dynamics on unit
-accelerations sheds its dead arithmetic. (Folding ``0 * x`` to ``0`` drops a NaN in ``x``;
-the simulator checks the *state* for non-finite values, which this cannot hide.)
+How
+---
+1. **Scalar graph.** Elementwise primitives are applied scalar by scalar; structural ones
+   (``reshape``, ``slice``, ``concatenate``, ``transpose``, ``broadcast``, ``stack``, ``pad``)
+   only move references; contractions (``dot_general``, reductions) expand into sums of
+   products. Values known at trace time (the ``0`` and ``1`` of unit vectors, identity
+   matrices, the zero velocity of a mass-matrix column) are folded (``0 * x -> 0``,
+   ``1 * x -> x``, ``x + 0 -> x``) and identical operations on identical operands are merged.
+   (Folding ``0 * x`` to ``0`` drops a NaN in ``x``; the simulator checks the *state* for
+   non-finite values, which this cannot hide.)
+2. **Fusion control.** XLA's CPU compiler regards ``add``, ``mul``, ``sin`` and ``cos`` as
+   cheap and copies a cheap value's whole expression into every kernel that uses it rather
+   than storing it once. For one flat graph with tens of outputs (a closed-loop state) that
+   repeats the same rigid-body recursion dozens of times. A value used more than once whose
+   copied expression would be large is therefore *materialised*: divided by a run-time
+   ``1.0`` (``one``). Division is an operation XLA does not copy, so the value is computed
+   once and read where it is needed. ``x / 1.0 == x`` exactly for every ``x``.
+3. **Emission.** The graph is emitted as JAX operations on 0-d values; under ``vmap`` each
+   scalar becomes one contiguous ``(batch,)`` vector.
 
 An operation without an elementwise rule (a ``while`` loop, a gather with traced indices,
 random-number generation) is evaluated as it is: its operands are stacked back into arrays,
@@ -47,19 +56,72 @@ _ELEMENTWISE = frozenset({
     "sinh", "sqrt", "square", "stop_gradient", "sub", "tan", "tanh", "xor",
 })
 
+# Operations XLA never copies into several kernels (its "expensive" elementwise operations):
+# a value they produce is stored once anyway.
+_NOT_COPIED = frozenset({
+    "atan2", "div", "exp", "expm1", "log", "log1p", "pow", "rsqrt", "sqrt", "tanh", "erf", "erf_inv",
+    "lgamma", "digamma", "rem", "cbrt", "logistic", "acos", "asin", "atan", "tan", "acosh", "asinh", "atanh",
+})
+
 # Primitives whose only job is to call a sub-jaxpr: evaluated inline.
 _CALLS = {
     "pjit": "jaxpr", "jit": "jaxpr", "closed_call": "call_jaxpr", "core_call": "call_jaxpr",
     "custom_jvp_call": "call_jaxpr", "custom_vjp_call": "call_jaxpr", "custom_vjp_call_jaxpr": "fun_jaxpr",
-    "remat": "jaxpr", "checkpoint": "jaxpr", "custom_lin": None,
+    "remat": "jaxpr", "checkpoint": "jaxpr",
 }
 
 _REDUCTIONS = {"reduce_sum": "add", "reduce_max": "max", "reduce_min": "min", "reduce_prod": "mul",
                "reduce_and": "and", "reduce_or": "or"}
 
+# NumPy equivalents used to fold operations on known floating-point values at trace time.
+_NUMPY = {
+    "add": np.add, "add_any": np.add, "sub": np.subtract, "mul": np.multiply, "div": np.divide,
+    "neg": np.negative, "sin": np.sin, "cos": np.cos, "sqrt": np.sqrt, "square": np.square,
+    "abs": np.abs, "max": np.maximum, "min": np.minimum, "exp": np.exp, "log": np.log,
+    "eq": np.equal, "ne": np.not_equal, "lt": np.less, "le": np.less_equal, "gt": np.greater,
+    "ge": np.greater_equal,
+}
+
+DEFAULT_COPY_LIMIT = 24
+"""Materialise a value used ``u >= 2`` times once copying it would cost ``(u - 1) * size >= 24`` operations."""
+
+
+# ---------------------------------------------------------------------------------------------
+# The scalar graph
+
+
+class _Node:
+    """One scalar of the graph: an input, an elementwise operation, or one output of a fallback."""
+
+    __slots__ = ("kind", "primitive", "params", "args", "dtype", "value", "source", "index")
+
+    def __init__(self, kind, dtype, primitive=None, params=None, args=(), value=None, source=None, index=0):
+        self.kind = kind              # "input", "op" or "part"
+        self.dtype = np.dtype(dtype)
+        self.primitive = primitive
+        self.params = params
+        self.args = args              # operand scalars (nodes or NumPy scalars)
+        self.value = value            # the JAX value, once emitted (inputs: from the start)
+        self.source = source          # "part": the _Fallback it belongs to
+        self.index = index            # "part": (output number, flat element index)
+
+
+class _Fallback:
+    """A primitive evaluated on whole arrays; its operands are object arrays of scalars."""
+
+    __slots__ = ("primitive", "params", "operands", "in_avals", "n_outputs", "results")
+
+    def __init__(self, primitive, params, operands, in_avals, n_outputs):
+        self.primitive = primitive
+        self.params = params
+        self.operands = operands
+        self.in_avals = in_avals
+        self.n_outputs = n_outputs
+        self.results = None
+
 
 def _is_known(x) -> bool:
-    """Whether a scalar is a value known at trace time (a NumPy scalar), not a traced one."""
+    """Whether a scalar is a value known at trace time (a NumPy scalar)."""
     return isinstance(x, np.generic)
 
 
@@ -76,135 +138,129 @@ def _from_list(items, shape) -> np.ndarray:
 
 
 def _objects(values) -> np.ndarray:
-    """A NumPy object array holding the elements of ``values`` (NumPy scalars stay NumPy scalars)."""
+    """A NumPy object array holding the elements of ``values`` as NumPy scalars."""
     array = np.asarray(values)
     flat = array.reshape(-1)
     return _from_list([flat[i] for i in range(flat.size)], array.shape)
 
 
-def _known_result(value, dtype):
+def _known(value, dtype):
     return np.asarray(value, dtype=dtype)[()]
 
 
-class _Binary:
-    """Elementwise ``add``, ``sub``, ``mul``, ``div`` with constant folding of 0 and 1."""
-
-    @staticmethod
-    def fold(name, a, b, dtype):
-        ka, kb = _is_known(a), _is_known(b)
-        if name in ("add", "add_any"):
-            if kb and b == 0:
-                return a
-            if ka and a == 0:
-                return b
-        elif name == "sub":
-            if kb and b == 0:
-                return a
-            if ka and a == 0:
-                return _apply(jax.lax.neg_p, {}, (b,), dtype)
-        elif name == "mul":
-            if (ka and a == 0) or (kb and b == 0):
-                return _known_result(0, dtype)
-            if ka and a == 1:
-                return b
-            if kb and b == 1:
-                return a
-        elif name == "div":
-            if kb and b == 1:
-                return a
-            if ka and a == 0 and not kb:
-                return _known_result(0, dtype)
+def _params_key(params):
+    try:
+        key = tuple(sorted(params.items()))
+        hash(key)
+        return key
+    except TypeError:
         return None
 
 
-# NumPy equivalents used to fold operations on known floating-point values at trace time.
-_NUMPY = {
-    "add": np.add, "add_any": np.add, "sub": np.subtract, "mul": np.multiply, "div": np.divide,
-    "neg": np.negative, "sin": np.sin, "cos": np.cos, "sqrt": np.sqrt, "square": np.square,
-    "abs": np.abs, "max": np.maximum, "min": np.minimum, "exp": np.exp, "log": np.log,
-    "eq": np.equal, "ne": np.not_equal, "lt": np.less, "le": np.less_equal, "gt": np.greater,
-    "ge": np.greater_equal,
-}
+class _Graph:
+    """Builds the scalar graph with folding and merging of identical operations."""
 
+    def __init__(self):
+        self.merged = {}
 
-def _fold(primitive, params, scalars, dtype):
-    """The value of an elementwise operation on known scalars."""
-    floating = all(np.issubdtype(np.asarray(s).dtype, np.floating) for s in scalars)
-    if floating and primitive.name in _NUMPY:
-        with np.errstate(all="ignore"):
-            return _known_result(_NUMPY[primitive.name](*scalars), dtype)
-    if primitive.name == "convert_element_type":
-        return _known_result(scalars[0], dtype)
-    with jax.ensure_compile_time_eval():
-        value = primitive.bind(*(np.asarray(s) for s in scalars), **params)
-    return _known_result(value, dtype)
+    def _arg_key(self, a):
+        return ("n", id(a)) if isinstance(a, _Node) else ("c", a.dtype.str, a.tobytes())
 
-
-def _apply(primitive, params, scalars, dtype):
-    """Bind an elementwise primitive to scalars, folding what is known."""
-    name = primitive.name
-    if all(_is_known(s) for s in scalars):
-        return _fold(primitive, params, scalars, dtype)
-    if len(scalars) == 2 and name in ("add", "add_any", "sub", "mul", "div"):
-        folded = _Binary.fold(name, scalars[0], scalars[1], dtype)
+    def op(self, primitive, params, scalars, dtype):
+        """The scalar ``primitive(*scalars)``, folded or merged where possible."""
+        dtype = np.dtype(dtype)
+        name = primitive.name
+        if all(_is_known(s) for s in scalars):
+            return self._fold(primitive, params, scalars, dtype)
+        folded = self._simplify(name, params, scalars, dtype)
         if folded is not None:
             return folded
-    if name == "select_n":
-        which, *cases = scalars
-        if _is_known(which):
-            return cases[int(which)]
-        if all(case is cases[0] for case in cases[1:]):
-            return cases[0]
-    if name == "neg" and _is_known(scalars[0]):
-        return _known_result(-scalars[0], dtype)
-    if name == "integer_pow" and params.get("y") == 1:
-        return scalars[0]
-    if name in ("convert_element_type", "copy", "copy_p", "reduce_precision") and not _is_known(scalars[0]):
-        if getattr(scalars[0], "dtype", None) == dtype:
+        params_key = _params_key(params)
+        key = None
+        if params_key is not None:
+            key = (name, params_key, tuple(self._arg_key(s) for s in scalars))
+            node = self.merged.get(key)
+            if node is not None:
+                return node
+        node = _Node("op", dtype, primitive=primitive, params=params, args=tuple(scalars))
+        if key is not None:
+            self.merged[key] = node
+        return node
+
+    @staticmethod
+    def _fold(primitive, params, scalars, dtype):
+        floating = all(np.issubdtype(s.dtype, np.floating) for s in scalars)
+        if floating and primitive.name in _NUMPY:
+            with np.errstate(all="ignore"):
+                return _known(_NUMPY[primitive.name](*scalars), dtype)
+        if primitive.name == "convert_element_type":
+            return _known(scalars[0], dtype)
+        with jax.ensure_compile_time_eval():
+            value = primitive.bind(*(np.asarray(s) for s in scalars), **params)
+        return _known(value, dtype)
+
+    def _simplify(self, name, params, scalars, dtype):
+        if len(scalars) == 2:
+            a, b = scalars
+            ka, kb = _is_known(a), _is_known(b)
+            if name in ("add", "add_any"):
+                if kb and b == 0:
+                    return a
+                if ka and a == 0:
+                    return b
+            elif name == "sub":
+                if kb and b == 0:
+                    return a
+                if ka and a == 0:
+                    return self.op(jax.lax.neg_p, {}, (b,), dtype)
+            elif name == "mul":
+                if (ka and a == 0) or (kb and b == 0):
+                    return _known(0, dtype)
+                if ka and a == 1:
+                    return b
+                if kb and b == 1:
+                    return a
+            elif name == "div":
+                if kb and b == 1:
+                    return a
+                if ka and a == 0:
+                    return _known(0, dtype)
+        if name == "select_n":
+            which, *cases = scalars
+            if _is_known(which):
+                return cases[int(which)]
+            if all(case is cases[0] for case in cases[1:]):
+                return cases[0]
+        if name == "integer_pow" and params.get("y") == 1:
             return scalars[0]
-    operands = [jnp.asarray(s) if _is_known(s) else s for s in scalars]
-    return primitive.bind(*operands, **params)
+        if name in ("convert_element_type", "copy", "copy_p", "stop_gradient"):
+            if np.dtype(getattr(scalars[0], "dtype", None)) == dtype:
+                return scalars[0]
+        return None
 
 
-def _assemble(elements: np.ndarray, aval):
-    """An array (of ``aval``'s shape and dtype) from an object array of scalars."""
-    flat = list(elements.reshape(-1))
-    if all(_is_known(e) for e in flat):
-        return jnp.asarray(np.array(flat, dtype=aval.dtype).reshape(aval.shape))
-    if aval.shape == ():
-        return flat[0] if not _is_known(flat[0]) else jnp.asarray(flat[0])
-    parts = [jnp.asarray(e, dtype=aval.dtype) if _is_known(e) else e for e in flat]
-    return jnp.stack(parts).reshape(aval.shape)
+# ---------------------------------------------------------------------------------------------
+# Interpretation of a jaxpr on object arrays of scalars
 
 
-def _split(array) -> np.ndarray:
-    """An object array of the scalars of ``array``."""
-    shape = np.shape(array)
-    if shape == ():
-        return _from_list([array], ())
-    flat = jnp.reshape(array, (-1,))
-    return _from_list([flat[i] for i in range(math.prod(shape))], shape)
-
-
-def _elementwise(eqn, operands):
-    dtype = eqn.outvars[0].aval.dtype
-    shape = eqn.outvars[0].aval.shape
-    broadcast = [np.broadcast_to(x, shape).reshape(-1) for x in operands]
-    size = math.prod(shape)
-    items = [_apply(eqn.primitive, eqn.params, tuple(b[i] for b in broadcast), dtype) for i in range(size)]
-    return [_from_list(items, shape)]
-
-
-def _sum(terms, dtype):
+def _sum(graph, terms, dtype):
     total = None
     for term in terms:
         if _is_known(term) and term == 0:
             continue
-        total = term if total is None else _apply(jax.lax.add_p, {}, (total, term), dtype)
-    return _known_result(0, dtype) if total is None else total
+        total = term if total is None else graph.op(jax.lax.add_p, {}, (total, term), dtype)
+    return _known(0, dtype) if total is None else total
 
 
-def _dot_general(eqn, lhs, rhs):
+def _elementwise(graph, eqn, operands):
+    aval = eqn.outvars[0].aval
+    broadcast = [np.broadcast_to(x, aval.shape).reshape(-1) for x in operands]
+    items = [graph.op(eqn.primitive, eqn.params, tuple(b[i] for b in broadcast), aval.dtype)
+             for i in range(math.prod(aval.shape))]
+    return [_from_list(items, aval.shape)]
+
+
+def _dot_general(graph, eqn, lhs, rhs):
     (lc, rc), (lb, rb) = eqn.params["dimension_numbers"]
     dtype = eqn.outvars[0].aval.dtype
     lf = [d for d in range(lhs.ndim) if d not in lc and d not in lb]
@@ -213,7 +269,7 @@ def _dot_general(eqn, lhs, rhs):
     b = np.transpose(rhs, list(rb) + rf + list(rc))
     batch = a.shape[:len(lb)]
     a_free, b_free = a.shape[len(lb):len(lb) + len(lf)], b.shape[len(rb):len(rb) + len(rf)]
-    k = int(np.prod(a.shape[len(lb) + len(lf):], dtype=int))
+    k = math.prod(a.shape[len(lb) + len(lf):])
     a = a.reshape(batch + a_free + (k,))
     b = b.reshape(batch + b_free + (k,))
     items = []
@@ -221,11 +277,11 @@ def _dot_general(eqn, lhs, rhs):
         for ai in np.ndindex(*a_free):
             for ci in np.ndindex(*b_free):
                 x, y = a[bi + ai], b[bi + ci]
-                items.append(_sum([_apply(jax.lax.mul_p, {}, (x[j], y[j]), dtype) for j in range(k)], dtype))
+                items.append(_sum(graph, [graph.op(jax.lax.mul_p, {}, (x[j], y[j]), dtype) for j in range(k)], dtype))
     return [_from_list(items, batch + a_free + b_free)]
 
 
-def _reduce(eqn, operand):
+def _reduce(graph, eqn, operand):
     axes = tuple(eqn.params["axes"])
     dtype = eqn.outvars[0].aval.dtype
     keep = [d for d in range(operand.ndim) if d not in axes]
@@ -237,11 +293,11 @@ def _reduce(eqn, operand):
     for index in np.ndindex(*out_shape):
         items = list(moved[index])
         if eqn.primitive.name == "reduce_sum":
-            results.append(_sum(items, dtype))
+            results.append(_sum(graph, items, dtype))
             continue
         value = items[0]
         for item in items[1:]:
-            value = _apply(combine, {}, (value, item), dtype)
+            value = graph.op(combine, {}, (value, item), dtype)
         results.append(value)
     return [_from_list(results, out_shape)]
 
@@ -259,26 +315,24 @@ def _pad(eqn, operand, padding_value):
     for n, (low, high, _) in zip(dilated_shape, config):
         low = int(low)
         start_source, start_target = max(-low, 0), max(low, 0)
-        length = n - start_source + min(int(high), 0)
-        source.append(slice(start_source, start_source + max(length, 0)))
-        target.append(slice(start_target, start_target + max(length, 0)))
+        length = max(n - start_source + min(int(high), 0), 0)
+        source.append(slice(start_source, start_source + length))
+        target.append(slice(start_target, start_target + length))
     out[tuple(target)] = dilated[tuple(source)]
     return [out]
 
 
-def _structural(eqn, operands):
-    """Shape-only primitives on object arrays; ``None`` if ``eqn`` is not one of them."""
+def _structural(graph, eqn, operands):
+    """Shape-only primitives and contractions on object arrays; ``None`` for any other."""
     name, params = eqn.primitive.name, eqn.params
     x = operands[0] if operands else None
     if name == "broadcast_in_dim":
         shape, dims = params["shape"], params["broadcast_dimensions"]
         expanded = [1] * len(shape)
-        for axis, dim in zip(range(x.ndim), dims):
+        for axis, dim in enumerate(dims):
             expanded[dim] = x.shape[axis]
         return [np.broadcast_to(x.reshape(expanded), shape).copy()]
-    if name == "reshape":
-        if params.get("dimensions") is not None:
-            return None
+    if name == "reshape" and params.get("dimensions") is None:
         return [x.reshape(params["new_sizes"])]
     if name == "squeeze":
         return [np.squeeze(x, axis=tuple(params["dimensions"]))]
@@ -295,7 +349,10 @@ def _structural(eqn, operands):
     if name == "stack":
         return [np.stack(operands, axis=params["axis"])]
     if name == "unstack":
-        return [np.take(x, i, axis=params["axis"]) for i in range(x.shape[params["axis"]])]
+        return [np.take(x, [i], axis=params["axis"]).squeeze(params["axis"]) for i in range(x.shape[params["axis"]])]
+    if name == "split":
+        bounds = np.cumsum((0,) + tuple(params["sizes"]))
+        return [np.take(x, range(bounds[i], bounds[i + 1]), axis=params["axis"]) for i in range(len(params["sizes"]))]
     if name == "rev":
         return [np.flip(x, axis=tuple(params["dimensions"]))]
     if name == "pad":
@@ -306,20 +363,13 @@ def _structural(eqn, operands):
         ramp = np.arange(aval.shape[dim], dtype=aval.dtype).reshape([-1 if d == dim else 1 for d in range(len(aval.shape))])
         return [_objects(np.broadcast_to(ramp, aval.shape))]
     if name == "dot_general":
-        return _dot_general(eqn, operands[0], operands[1])
+        return _dot_general(graph, eqn, operands[0], operands[1])
     if name in _REDUCTIONS:
-        return _reduce(eqn, x)
-    if name == "dynamic_slice":
-        starts = operands[1:]
-        if not all(_is_known(s[()]) for s in starts):
-            return None
+        return _reduce(graph, eqn, x)
+    if name == "dynamic_slice" and all(_is_known(s[()]) for s in operands[1:]):
         sizes = params["slice_sizes"]
-        clamped = [min(max(int(s[()]), 0), n - size) for s, n, size in zip(starts, x.shape, sizes)]
-        return [x[tuple(slice(s, s + size) for s, size in zip(clamped, sizes))]]
-    if name == "split":
-        sizes, axis = params["sizes"], params["axis"]
-        bounds = np.cumsum((0,) + tuple(sizes))
-        return [np.take(x, range(bounds[i], bounds[i + 1]), axis=axis) for i in range(len(sizes))]
+        starts = [min(max(int(s[()]), 0), n - size) for s, n, size in zip(operands[1:], x.shape, sizes)]
+        return [x[tuple(slice(s, s + size) for s, size in zip(starts, sizes))]]
     return None
 
 
@@ -333,7 +383,18 @@ def _sub_jaxpr(eqn):
     return sub, ()
 
 
-def _evaluate(jaxpr, consts, args):
+def _fallback(eqn, operands):
+    outvars = eqn.outvars
+    call = _Fallback(eqn.primitive, eqn.params, operands, [v.aval for v in eqn.invars], len(outvars))
+    outs = []
+    for number, var in enumerate(outvars):
+        shape, dtype = var.aval.shape, var.aval.dtype
+        outs.append(_from_list([_Node("part", dtype, source=call, index=(number, i)) for i in range(math.prod(shape))],
+                               shape))
+    return outs
+
+
+def _interpret(graph, jaxpr, consts, args):
     env = {}
 
     def read(v):
@@ -342,25 +403,23 @@ def _evaluate(jaxpr, consts, args):
         return env[v]
 
     for var, value in zip(jaxpr.constvars, consts):
-        env[var] = _split(value) if isinstance(value, jax.core.Tracer) else _objects(np.asarray(value))
+        env[var] = _inputs(value) if isinstance(value, jax.core.Tracer) else _objects(np.asarray(value))
     for var, value in zip(jaxpr.invars, args):
         env[var] = value
     for eqn in jaxpr.eqns:
         operands = [read(v) for v in eqn.invars]
         name = eqn.primitive.name
         if name in _ELEMENTWISE:
-            outs = _elementwise(eqn, operands)
+            outs = _elementwise(graph, eqn, operands)
         elif (sub := _sub_jaxpr(eqn)) is not None:
-            outs = _evaluate(sub[0], sub[1], operands)
+            outs = _interpret(graph, sub[0], sub[1], operands)
         elif name == "cond" and all(_is_known(e) for e in operands[0].reshape(-1)):
             branch = eqn.params["branches"][int(operands[0][()])]
-            outs = _evaluate(branch.jaxpr, branch.consts, operands[1:])
+            outs = _interpret(graph, branch.jaxpr, branch.consts, operands[1:])
         else:
-            outs = _structural(eqn, operands)
+            outs = _structural(graph, eqn, operands)
             if outs is None:
-                arrays = [_assemble(x, v.aval) for x, v in zip(operands, eqn.invars)]
-                result = eqn.primitive.bind(*arrays, **eqn.params)
-                outs = [_split(r) for r in (result if eqn.primitive.multiple_results else [result])]
+                outs = _fallback(eqn, operands)
         for var, value in zip(eqn.outvars, outs):
             if not isinstance(var, jcore.DropVar):
                 # NumPy indexing may hand back a bare element rather than a 0-d array.
@@ -368,65 +427,196 @@ def _evaluate(jaxpr, consts, args):
     return [read(v) for v in jaxpr.outvars]
 
 
+# ---------------------------------------------------------------------------------------------
+# Analysis and emission
+
+
+def _operands(node):
+    """The scalars ``node`` depends on directly."""
+    if node.kind == "op":
+        return node.args
+    if node.kind == "part":
+        return [x for array in node.source.operands for x in array.reshape(-1)]
+    return ()
+
+
+def _order(outputs):
+    """Nodes reachable from ``outputs`` in dependency order, and each one's number of users."""
+    order, users, state = [], {}, {}
+    for root in outputs:
+        if not isinstance(root, _Node) or id(root) in state:
+            continue
+        stack = [(root, False)]
+        while stack:
+            node, expanded = stack.pop()
+            if expanded:
+                if state.get(id(node)) != "done":
+                    state[id(node)] = "done"
+                    order.append(node)
+                continue
+            if id(node) in state:
+                continue
+            state[id(node)] = "open"
+            stack.append((node, True))
+            if node.kind == "part":
+                # A fallback uses its operands once, however many of its results are used.
+                if id(node.source) in state:
+                    continue
+                state[id(node.source)] = "done"
+            for arg in _operands(node):
+                if not isinstance(arg, _Node):
+                    continue
+                users[id(arg)] = users.get(id(arg), 0) + 1
+                if id(arg) not in state:
+                    stack.append((arg, False))
+    return order, users
+
+
+def _materialised(order, users, copy_limit):
+    """The ids of the nodes to store once (see the module docstring, step 2)."""
+    size, chosen = {}, set()
+    for node in order:
+        if node.kind != "op":
+            size[id(node)] = 0
+            continue
+        local = 1 + sum(size[id(a)] for a in node.args if isinstance(a, _Node))
+        count = users.get(id(node), 0)
+        if count >= 2 and node.primitive.name in _NOT_COPIED:
+            local = 0
+        elif (count >= 2 and np.issubdtype(node.dtype, np.floating) and (count - 1) * local >= copy_limit):
+            chosen.add(id(node))
+            local = 0
+        size[id(node)] = local
+    return chosen
+
+
+def _value(x, constants):
+    if isinstance(x, _Node):
+        return x.value
+    key = (x.dtype.str, x.tobytes())
+    if key not in constants:
+        constants[key] = jnp.asarray(x)
+    return constants[key]
+
+
+def _assemble(elements: np.ndarray, aval, constants):
+    """An array of ``aval``'s shape and dtype from an object array of emitted scalars."""
+    flat = list(elements.reshape(-1))
+    if all(_is_known(e) for e in flat):
+        return jnp.asarray(np.array(flat, dtype=aval.dtype).reshape(aval.shape))
+    parts = [_value(e, constants) for e in flat]
+    if aval.shape == ():
+        return parts[0]
+    return jnp.stack([jnp.asarray(p, dtype=aval.dtype) for p in parts]).reshape(aval.shape)
+
+
+def _emit(order, chosen, one, constants):
+    for node in order:
+        if node.kind == "op":
+            value = node.primitive.bind(*(_value(a, constants) for a in node.args), **node.params)
+            node.value = value / one if id(node) in chosen else value
+        elif node.kind == "part":
+            call = node.source
+            if call.results is None:
+                arrays = [_assemble(x, aval, constants) for x, aval in zip(call.operands, call.in_avals)]
+                result = call.primitive.bind(*arrays, **call.params)
+                results = result if call.primitive.multiple_results else [result]
+                call.results = [jnp.reshape(r, (-1,)) if jnp.ndim(r) else r for r in results]
+            number, index = node.index
+            result = call.results[number]
+            node.value = result[index] if jnp.ndim(result) else result
+
+
+def _inputs(value) -> np.ndarray:
+    """Input nodes for the scalars of a traced array."""
+    shape = np.shape(value)
+    flat = jnp.reshape(value, (-1,))
+    return _from_list([_Node("input", flat.dtype, value=flat[i] if shape else value)
+                       for i in range(math.prod(shape))], shape)
+
+
+# ---------------------------------------------------------------------------------------------
+# Public interface
+
+
 def to_scalars(tree):
-    """Split every array leaf of ``tree`` into an object array of scalars (0-d JAX values)."""
-    return jax.tree.map(_split, tree)
+    """Split every array leaf of ``tree`` into an object array of 0-d JAX values.
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp
+    >>> to_scalars(jnp.array([1.0, 2.0])).shape
+    (2,)
+    """
+    def split(leaf):
+        shape = np.shape(leaf)
+        flat = jnp.reshape(leaf, (-1,))
+        return _from_list([flat[i] if shape else leaf for i in range(math.prod(shape))], shape)
+
+    return jax.tree.map(split, tree)
 
 
-def from_scalars(tree, like):
-    """Stack the object arrays of ``tree`` back into JAX arrays with the shapes and dtypes of ``like``."""
-    return jax.tree.map(lambda x, ref: _assemble(x, jax.core.get_aval(ref) if not hasattr(ref, "aval") else ref.aval),
-                        tree, like, is_leaf=lambda x: isinstance(x, np.ndarray) and x.dtype == object)
+def is_scalar_array(x) -> bool:
+    """Whether ``x`` is an object array of scalars (a leaf of :func:`scalarize`'s trees)."""
+    return isinstance(x, np.ndarray) and x.dtype == object
 
 
-def scalarize(fn: Callable, *example_args) -> Callable:
+def scalarize(fn: Callable, *example_args, copy_limit: int = DEFAULT_COPY_LIMIT) -> Callable:
     """A version of ``fn`` that takes and returns pytrees of object arrays of scalars.
 
     Parameters
     ----------
     fn : callable
         A JAX-traceable function of array pytrees. Every number that may change between calls
-        must reach it as an argument (closed-over arrays are folded in as constants).
+        must reach it as an argument: arrays it closes over are folded in as constants.
     *example_args
-        Arguments fixing the structure, shapes and dtypes of ``fn``'s inputs (values unused;
-        ``jax.ShapeDtypeStruct`` leaves are fine).
+        Arguments fixing the structure, shapes and dtypes of ``fn``'s inputs (their values are
+        not used; ``jax.ShapeDtypeStruct`` leaves are fine).
+    copy_limit : int
+        Fusion control (module docstring, step 2): a value used ``u >= 2`` times is stored once
+        when copying it would repeat ``(u - 1) * size >= copy_limit`` operations. Small values
+        suit batches (every kernel works on a long vector), larger ones single runs (every
+        stored value costs a kernel launch). A huge value disables it.
 
     Returns
     -------
     callable
-        ``scalar_fn(*args)`` where each array leaf of ``args`` is an object array (see
-        :func:`to_scalars`) of 0-d JAX values or NumPy scalars, returning ``fn``'s output
-        tree with object arrays of scalars as leaves. Call it while tracing (inside ``jit``,
-        ``scan`` or ``vmap``): it emits one scalar operation per element.
+        ``scalar_fn(one, *args)``: ``one`` is a run-time scalar equal to 1.0 (it must not be a
+        compile-time constant, or XLA folds the divisions away); each array leaf of ``args``
+        is an object array of 0-d JAX values (see :func:`to_scalars`). Returns ``fn``'s output
+        tree with object arrays of 0-d JAX values or NumPy scalars (known values) as leaves.
+        Call it while tracing (inside ``jit``, ``scan`` or ``vmap``).
 
     Examples
     --------
     >>> import jax, jax.numpy as jnp
-    >>> def f(m, v):
-    ...     return m @ v
-    >>> g = scalarize(f, jnp.zeros((2, 2)), jnp.zeros(2))
-    >>> out = g(to_scalars(jnp.array([[1.0, 2.0], [3.0, 4.0]])), to_scalars(jnp.array([1.0, 1.0])))
+    >>> g = scalarize(lambda m, v: m @ v, jnp.zeros((2, 2)), jnp.zeros(2))
+    >>> out = g(jnp.asarray(1.0), to_scalars(jnp.array([[1.0, 2.0], [3.0, 4.0]])), to_scalars(jnp.ones(2)))
     >>> [float(x) for x in out]
     [3.0, 7.0]
     """
-    closed = jax.make_jaxpr(fn, return_shape=True)(*example_args)
-    closed, out_shape = closed
-    leaves_in = jax.tree.structure(example_args)
-    _, out_tree = jax.tree.flatten(out_shape)
+    closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*example_args)
+    in_tree = jax.tree.structure(example_args)
+    out_tree = jax.tree.structure(out_shape)
+    in_avals = [v.aval for v in closed.jaxpr.invars]
 
-    def scalar_fn(*args):
-        flat, tree = jax.tree.flatten(args, is_leaf=lambda x: isinstance(x, np.ndarray) and x.dtype == object)
-        if tree != leaves_in:
-            raise TypeError(f"scalarized function called with structure {tree}, traced with {leaves_in}")
-        for x, var in zip(flat, closed.jaxpr.invars):
-            if tuple(x.shape) != tuple(var.aval.shape):
-                raise TypeError(f"scalarized function called with shape {x.shape}, traced with {var.aval.shape}")
-        outs = _evaluate(closed.jaxpr, closed.consts, flat)
-        return jax.tree.unflatten(out_tree, outs)
+    def scalar_fn(one, *args):
+        flat, tree = jax.tree.flatten(args, is_leaf=is_scalar_array)
+        if tree != in_tree:
+            raise TypeError(f"scalarized function called with structure {tree}, traced with {in_tree}")
+        graph = _Graph()
+        inputs = []
+        for x, aval in zip(flat, in_avals):
+            if tuple(x.shape) != tuple(aval.shape):
+                raise TypeError(f"scalarized function called with shape {x.shape}, traced with {aval.shape}")
+            inputs.append(_from_list([e if _is_known(e) else _Node("input", aval.dtype, value=e)
+                                      for e in x.reshape(-1)], x.shape))
+        outs = _interpret(graph, closed.jaxpr, closed.consts, inputs)
+        roots = [e for array in outs for e in array.reshape(-1)]
+        order, users = _order(roots)
+        _emit(order, _materialised(order, users, copy_limit), one, {})
+        emitted = [_from_list([e.value if isinstance(e, _Node) else e for e in array.reshape(-1)], array.shape)
+                   for array in outs]
+        return jax.tree.unflatten(out_tree, emitted)
 
     return scalar_fn
-
-
-def element_count(tree) -> int:
-    """Number of scalars in the array leaves of ``tree``."""
-    return sum(math.prod(np.shape(leaf)) for leaf in jax.tree.leaves(tree))

@@ -29,7 +29,7 @@ from ..errors import ModelError
 from ..model.base import AbstractModel
 from .events import MeasurementNoise, ParameterSchedule
 from .result import SimulationResult
-from .scalarize import scalarize
+from .scalarize import is_scalar_array, scalarize, to_scalars
 
 ACCELERATION_SENSORS = ("ideal", "filtered")
 
@@ -187,41 +187,62 @@ def _initial_carry(parts, reference):
 
 
 def _columns(tree):
-    """Split the array leaves of a per-sample tree (leading axis = sample) into ``(N,)`` columns."""
+    """The ``(N,)`` columns of every array leaf of a per-sample tree (leading axis = sample)."""
     leaves, treedef = jax.tree.flatten(tree)
-    shapes = [leaf.shape[1:] for leaf in leaves]
     columns = tuple(leaf.reshape(leaf.shape[0], -1)[:, i] for leaf in leaves for i in range(math.prod(leaf.shape[1:])))
-    return columns, (treedef, shapes)
+    return columns, (treedef, [leaf.shape[1:] for leaf in leaves])
 
 
-def _scalars(tree):
+def _flat_scalars(tree):
+    """The 0-d scalars of every array leaf of ``tree``, in order, with what rebuilds the tree."""
     leaves, treedef = jax.tree.flatten(tree)
-    flat = tuple(leaf.reshape(-1)[i] for leaf in leaves for i in range(math.prod(leaf.shape)))
-    return flat, (treedef, [leaf.shape for leaf in leaves], [leaf.dtype for leaf in leaves])
+    flat = tuple(jnp.reshape(leaf, (-1,))[i] for leaf in leaves for i in range(math.prod(leaf.shape)))
+    return flat, (treedef, [(leaf.shape, leaf.dtype) for leaf in leaves])
 
 
-def _objects(scalars, shapes):
-    """Object arrays of the given shapes from a flat tuple of scalars."""
+def _object_tree(flat, spec):
+    """A tree of object arrays of scalars from :func:`_flat_scalars`' output (or scan columns)."""
+    treedef, layout = spec
     arrays, position = [], 0
-    for shape in shapes:
+    for shape, *_ in layout:
         size = math.prod(shape)
         block = np.empty(size, dtype=object)
         for i in range(size):
-            block[i] = scalars[position + i]
+            block[i] = flat[position + i]
         arrays.append(block.reshape(shape))
         position += size
-    return arrays
+    return jax.tree.unflatten(treedef, arrays)
 
 
-def _flat(arrays):
-    """The scalars of a list of object arrays, in order."""
-    return tuple(x for array in arrays for x in array.reshape(-1))
+def _scalars_of(objects, layout):
+    """Flat 0-d JAX values of a tree of object arrays, cast to each leaf's dtype."""
+    arrays = jax.tree.leaves(objects, is_leaf=is_scalar_array)
+    return tuple(jnp.asarray(x, dtype=dtype) for array, (_, dtype) in zip(arrays, layout) for x in array.reshape(-1))
+
+
+def _stack_scalars(flat, layout, leading=()):
+    """Leaves of shapes ``leading + shape`` from scalars (``flat[i]`` of shape ``leading``)."""
+    leaves, position = [], 0
+    for shape, dtype in layout:
+        size = math.prod(shape)
+        part = flat[position:position + size]
+        leaves.append(jnp.stack(part, axis=-1).reshape(leading + shape) if size else jnp.zeros(leading + shape, dtype))
+        position += size
+    return leaves
 
 
 def _scan(parts, carry, inputs, substeps, layout):
-    """``lax.scan`` of :func:`_step`: on stacked arrays, or element by element (the default)."""
+    """``lax.scan`` of :func:`_step` over the samples: on arrays, or scalar by scalar (the default).
+
+    ``layout="scalar"`` runs the step through :func:`~robotadapt.sim.scalarize.scalarize`: the
+    carry, the per-sample inputs and the records are flat tuples of scalars (of shape
+    ``(batch,)`` under ``vmap``). ``layout="stacked"`` scans the arrays as they are (kept to
+    measure the difference, see ``docs/performance.md``).
+    """
     if layout == "stacked":
         return jax.lax.scan(lambda c, x: _step(parts, substeps, c, x), carry, inputs)
+    if layout != "scalar":
+        raise ModelError(f"layout must be 'scalar' or 'stacked', got {layout!r}")
     dynamic, static = eqx.partition(parts, eqx.is_array)
 
     def step(dynamic, carry, x):
@@ -229,41 +250,25 @@ def _scan(parts, carry, inputs, substeps, layout):
 
     first_input = jax.tree.map(lambda leaf: leaf[0], inputs)
     scalar_step = scalarize(step, dynamic, carry, first_input)
-    dynamic_scalars = jax.tree.map(lambda leaf: _objects(_scalars(leaf)[0], [leaf.shape])[0], dynamic)
-    carry_flat, (carry_def, carry_shapes, carry_dtypes) = _scalars(carry)
-    input_columns, (input_def, input_shapes) = _columns(inputs)
+    dynamic_objects = to_scalars(dynamic)
+    # A run-time 1.0 for the scalarized step's materialisations (parts.dt / parts.dt).
+    one = parts.dt / parts.dt
+    carry_flat, carry_spec = _flat_scalars(carry)
+    columns, (input_def, input_shapes) = _columns(inputs)
+    input_spec = (input_def, [(shape,) for shape in input_shapes])
     record_shape = jax.eval_shape(step, dynamic, carry, first_input)[1]
     record_leaves, record_def = jax.tree.flatten(record_shape)
+    record_layout = [(leaf.shape, leaf.dtype) for leaf in record_leaves]
 
     def body(flat_carry, flat_input):
-        carry_objects = jax.tree.unflatten(carry_def, _objects(flat_carry, carry_shapes))
-        input_objects = jax.tree.unflatten(input_def, _objects(flat_input, input_shapes))
-        new_carry, record = scalar_step(dynamic_scalars, carry_objects, input_objects)
-        new_flat = _flat(jax.tree.leaves(new_carry, is_leaf=_is_objects))
-        new_flat = tuple(jnp.asarray(x, dtype=dtype) for x, dtype in
-                         zip(new_flat, [d for d, shape in zip(carry_dtypes, carry_shapes) for _ in range(math.prod(shape))]))
-        record_flat = tuple(jnp.asarray(x, dtype=leaf.dtype) for leaf, array in
-                            zip(record_leaves, jax.tree.leaves(record, is_leaf=_is_objects)) for x in array.reshape(-1))
-        return new_flat, record_flat
+        new_carry, record = scalar_step(one, dynamic_objects, _object_tree(flat_carry, carry_spec),
+                                        _object_tree(flat_input, input_spec))
+        return _scalars_of(new_carry, carry_spec[1]), _scalars_of(record, record_layout)
 
-    final_flat, record_columns = jax.lax.scan(body, carry_flat, input_columns)
-    final_leaves, position = [], 0
-    for shape, dtype in zip(carry_shapes, carry_dtypes):
-        size = math.prod(shape)
-        final_leaves.append(jnp.stack(final_flat[position:position + size]).reshape(shape) if size else
-                            jnp.zeros(shape, dtype))
-        position += size
-    records, position = [], 0
-    for leaf in record_leaves:
-        size = math.prod(leaf.shape)
-        columns = record_columns[position:position + size]
-        records.append(jnp.stack(columns, axis=-1).reshape((-1,) + leaf.shape))
-        position += size
-    return jax.tree.unflatten(carry_def, final_leaves), jax.tree.unflatten(record_def, records)
-
-
-def _is_objects(x):
-    return isinstance(x, np.ndarray) and x.dtype == object
+    final_flat, record_columns = jax.lax.scan(body, carry_flat, columns)
+    final = jax.tree.unflatten(carry_spec[0], _stack_scalars(final_flat, carry_spec[1]))
+    records = _stack_scalars(record_columns, record_layout, leading=(inputs.t.shape[0],))
+    return final, jax.tree.unflatten(record_def, records)
 
 
 @eqx.filter_jit

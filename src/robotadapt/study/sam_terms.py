@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from .. import sam
+from ..dynamics.terms import gravity_vector
 from ..model.augmented import AugmentedModel, BasisTerm
 
 GRAVITY_PARAMETER_NAME = "theta_g"
@@ -77,18 +78,28 @@ def sam_gravity_basis(R: float = sam.R_DEFAULT, Z: float = sam.Z_DEFAULT, branch
     return BasisTerm(name, 1, _SinElevationRate(constraint, float(g)), "gravity")
 
 
-def sam_gravity_parameter(params: Mapping[str, float], R: float = sam.R_DEFAULT) -> float:
-    """The lumped gravity parameter ``theta_g = m1 Lc1 + m2 (R - Lc2)`` (kg m) of a SAM parameter set.
+@eqx.filter_jit
+def _gravity_ratio(plant, term, q):
+    return gravity_vector(plant, q)[..., 1] / term.function(q, jnp.zeros_like(q))
 
-    104.355 kg m for Table 4.1 "True" and ``R = 1.5 m``; the payload ``m3`` does not enter.
+
+def sam_gravity_parameter(params: Mapping[str, float], R: float = sam.R_DEFAULT, Z: float = sam.Z_DEFAULT,
+                          branch: str = "elbow_up", x: float = 0.5) -> float:
+    """The lumped gravity parameter ``theta_g`` (kg m) of a SAM parameter set: ``G_r2(x) / f_A(x)``.
+
+    Evaluated from the constrained plant's Newton-Euler gravity force at one reach ``x`` (m,
+    where ``f_A`` is far from zero); it equals ``m1 Lc1 + m2 (R - Lc2)`` for every ``x``
+    (thesis-notes §5): 104.355 kg m for Table 4.1 "True" and ``R = 1.5 m``. The payload
+    ``m3`` does not enter.
 
     Examples
     --------
     >>> round(sam_gravity_parameter(sam.TABLE_4_1_TRUE), 6)
     104.355
     """
-    p = sam.resolve_parameters(params)
-    return float(p["m1"] * p["Lc1"] + p["m2"] * (R - p["Lc2"]))
+    plant = sam.complex_model(params, R=R, Z=Z, branch=branch)
+    term = sam_gravity_basis(R, Z, branch)
+    return float(_gravity_ratio(plant, term, jnp.array([0.0, float(x)])))
 
 
 def augmented_simple_model(params: Mapping[str, float] | None = None, *, gravity_nominal: float = 0.0,
@@ -101,8 +112,8 @@ def augmented_simple_model(params: Mapping[str, float] | None = None, *, gravity
     params : mapping, optional
         SAM parameters giving the nominal ``P`` (default Table 4.1 "Estimated").
     gravity_nominal : float
-        Nominal ``theta_g`` (kg m), e.g. :func:`sam_gravity_parameter` of ``params``, or 0 for
-        a model that assumes a balanced arm.
+        Nominal ``theta_g`` (kg m), e.g. :func:`sam_gravity_parameter` of ``params`` (the arm
+        as derived), or 0 for a model that assumes a balanced arm.
     R, Z, branch, g
         The plant's geometry and gravity, as in :func:`sam_gravity_basis`.
 
