@@ -15,6 +15,7 @@ import closed_loop as cl
 import oracles
 import robotadapt as ra
 from robotadapt.control import (
+    AbstractController,
     AdaptationLaw,
     ComputedTorque,
     CraigAdaptive,
@@ -23,7 +24,9 @@ from robotadapt.control import (
     Setpoint,
     SlotineLi,
     SpongOrtegaAdaptive,
+    tracking_errors,
 )
+from robotadapt.control.base import as_gain_vector
 from robotadapt.errors import ConfigError, ModelError
 from robotadapt.reference import Trajectory, from_function
 from robotadapt.sim import SensorOptions
@@ -118,10 +121,10 @@ def test_pd_effective_inertia_is_the_closed_form_diagonal():
     fixed = PDController(model, 36.0, 8.0, [0.0, 0.5], schedule=False)
     d2 = np.linspace(0.3, 2.0, 7)
     q = np.stack([np.linspace(-1.0, 1.0, 7), d2], axis=-1)
-    got = np.asarray(jax.vmap(scheduled.effective_inertia)(jnp.asarray(q)))
+    got = np.asarray(jax.jit(jax.vmap(scheduled.effective_inertia))(jnp.asarray(q)))
     expected = np.stack([m11_closed_form(TRUE, d2), np.full(7, TRUE["m2"] + TRUE["m3"])], axis=-1)
     oracles.compare("PD scheduled effective inertia vs eq 2.9", got, expected, rtol=1e-12)
-    got_fixed = np.asarray(jax.vmap(fixed.effective_inertia)(jnp.asarray(q)))
+    got_fixed = np.asarray(jax.jit(jax.vmap(fixed.effective_inertia))(jnp.asarray(q)))
     oracles.compare("PD fixed effective inertia vs eq 2.9 at q0", got_fixed,
                     np.broadcast_to([m11_closed_form(TRUE, 0.5), TRUE["m2"] + TRUE["m3"]], (7, 2)), rtol=1e-12)
     # The base joint's inertia grows about 3.2-fold from 0.5 m to 2 m of reach.
@@ -142,6 +145,7 @@ def test_pd_law_and_gravity_compensation():
     assert state == ()
 
 
+@pytest.mark.slow
 def test_scheduled_pd_tracks_better_at_large_reach(plant):
     """A base swing at 2 m reach: fixed gains tuned at 0.5 m are ~3x too soft there; scheduled ones are not."""
     swing = from_function(lambda t: jnp.stack([0.4 * jnp.sin(2 * jnp.pi * 0.5 * t), 2.0 + 0.0 * t]),
@@ -176,8 +180,8 @@ def uses_input(function, *args, argnum):
 @pytest.mark.parametrize(
     "make, reads_acceleration",
     [
-        (lambda: slotine_li(), False),
-        (lambda: slotine_li(regressor_signals="desired"), False),
+        pytest.param(lambda: slotine_li(), False, marks=pytest.mark.slow),
+        pytest.param(lambda: slotine_li(regressor_signals="desired"), False, marks=pytest.mark.slow),
         (lambda: ComputedTorque(ra.sam.simple_chain(ESTIMATED), 36.0, 8.0), False),
         (lambda: PDController(ra.sam.simple_chain(ESTIMATED), 36.0, 8.0, [0.0, 1.0], schedule=True), False),
         (lambda: SpongOrtegaAdaptive(ra.sam.simple_parameter_model(), 36.0, 8.0, 4.0, AdaptationLaw([1.0] * 4)), True),
@@ -278,3 +282,47 @@ def test_adaptive_controllers_report_their_estimates():
     fixed = ComputedTorque(model, 36.0, 8.0)
     assert not fixed.is_adaptive and fixed.init(None, None) == ()
     np.testing.assert_array_equal(fixed.parameter_estimate(()), model.parameters)
+
+
+# ---------------------------------------------------------------------------------------------
+# a user-written controller (the one in docs/control.md)
+
+
+class PIDFeedforward(AbstractController):
+    """tau = M_hat qdd_d + V_hat + G_hat + Kp E + Kd Ed + Ki int E dt (gains in N/m, N s/m, N/(m s) or rad)."""
+
+    model: ra.AbstractModel
+    kp: jax.Array
+    kd: jax.Array
+    ki: jax.Array
+
+    def __init__(self, model, kp, kd, ki):
+        self.model = model
+        self.kp, self.kd, self.ki = (as_gain_vector(k, model.n_dof, name)
+                                     for k, name in ((kp, "kp"), (kd, "kd"), (ki, "ki")))
+
+    def init(self, measurement, setpoint):
+        return jnp.zeros(self.model.n_dof)  # the integral of E
+
+    def __call__(self, t, measurement, setpoint, state, dt):
+        error, rate = tracking_errors(measurement, setpoint)
+        integral = state + dt * error
+        feedforward = ra.inverse_dynamics(self.model, measurement.q, measurement.qd, setpoint.qdd)
+        return feedforward + self.kp * error + self.kd * rate + self.ki * integral, integral
+
+
+@pytest.mark.slow
+def test_user_controller_from_the_docs_removes_a_constant_bias():
+    """On the lift robot, a gravity-free model leaves (m2 + m3) g = 981 N on d2; the integral takes it up."""
+    plant = cl.lift_chain()
+    inertia, mass, bias = cl.lift_closed_form()
+    controller = PIDFeedforward(cl.lift_parameter_model(inertia, mass), [4e3, 1e4], [1e3, 2e3], [2e3, 2e4])
+    reference = from_function(lambda t: jnp.stack([0.5 * jnp.sin(t), 0.5 + 0.2 * jnp.sin(1.3 * t)]),
+                              duration=cl.DURATION, dt=cl.DT)
+    result = cl.run(plant, controller, reference)
+    error = np.abs(np.asarray(result.error))
+    assert error[:, 1].max() > 0.01, "the bias must first push the lift off its path"
+    assert error[-1000:].max() < 0.05 * error[:, 1].max()
+    # The integral term holds the bias: Ki int E dt -> (m2 + m3) g on the lift axis.
+    integral = np.sum(np.asarray(result.error)[:-1, 1]) * cl.DT
+    assert 2e4 * integral == pytest.approx(bias, rel=0.02)

@@ -21,6 +21,8 @@ import base64
 import doctest
 import re
 import struct
+import subprocess
+import sys
 import time
 import zlib
 from html.parser import HTMLParser
@@ -521,6 +523,12 @@ def test_thesis_case_inference_and_override(study):
     assert writer.thesis_case(adaptive_only) == 1
     with pytest.raises(ConfigError, match="must be 1, 2, 3 or None"):
         writer.thesis_case(ScenarioOutput("c", "", {}, None, {}, extras={"thesis_case": 4}))
+
+
+def test_the_data_functions_import_without_matplotlib():
+    code = ("import sys, robotadapt.report as r; r.model_comparison_series; "
+            "assert 'matplotlib' not in sys.modules; r.write_report; assert 'matplotlib' in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
 
 
 @pytest.mark.parametrize("module", [report_data, figures, document, writer])

@@ -318,7 +318,7 @@ def test_every_builtin_runs_short(short_thesis):
     assert set(case3) == {"computed_torque", "computed_torque_augmented", "adaptive", "adaptive_augmented"}
     assert "payload_change_estimate_kg" in case3["adaptive"] and "final_parameters" in case3["adaptive_augmented"]
     assert "payload_change_estimate_kg" not in case3["computed_torque"]
-    assert "best_fit" in top["scenarios"]["thesis-case1"]
+    assert "best_fit" in top["scenarios"]["thesis-case1"]["runs"]["adaptive"]
     comparison = next(o for o in summary.outputs if o.name == "model-comparison")
     assert set(comparison.extras["model_comparison"]["simple"]) == {"M", "V", "G"}
     # The simple model has no gravity; the complex plant's G_2 is theta_g f_A(x).

@@ -56,8 +56,34 @@ def path():
                          duration=cl.DURATION, dt=cl.DT)
 
 
+class SensorRecorder(AbstractController):
+    """Computed torque whose state (reported as its 'estimate') is the last measurement (q, qd, qdd)."""
+
+    model: ra.AbstractModel
+    kp: jax.Array
+    kv: jax.Array
+
+    def init(self, measurement, setpoint):
+        return jnp.concatenate([measurement.q, measurement.qd, measurement.qdd])
+
+    def __call__(self, t, measurement, setpoint, state, dt):
+        position_error, velocity_error = tracking_errors(measurement, setpoint)
+        a = setpoint.qdd + self.kv * velocity_error + self.kp * position_error
+        tau = ra.mass_matrix(self.model, measurement.q) @ a + ra.bias_vector(self.model, measurement.q, measurement.qd)
+        return tau, jnp.concatenate([measurement.q, measurement.qd, measurement.qdd])
+
+    def parameter_estimate(self, state):
+        return state
+
+
+def recorder(model=None, kp=cl.KP, kv=cl.KV):
+    """The module's one controller type (one compiled loop): computed torque that records what it saw."""
+    model = ra.sam.simple_chain(ESTIMATED) if model is None else model
+    return SensorRecorder(model, jnp.asarray(kp, dtype=float), jnp.asarray(kv, dtype=float))
+
+
 def mismatched_controller(**changes):
-    return ComputedTorque(ra.sam.simple_chain({**ESTIMATED, **changes}), cl.KP, cl.KV)
+    return recorder(ra.sam.simple_chain({**ESTIMATED, **changes}))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -103,39 +129,14 @@ def test_payload_schedule_loads_the_last_link(plant):
 # the sensor stage, seen through a controller that keeps what it measured
 
 
-class SensorRecorder(AbstractController):
-    """Computed torque whose state (reported as its 'estimate') is the last measurement (q, qd, qdd)."""
-
-    model: ra.AbstractModel
-    kp: jax.Array
-    kv: jax.Array
-
-    def init(self, measurement, setpoint):
-        return jnp.concatenate([measurement.q, measurement.qd, measurement.qdd])
-
-    def __call__(self, t, measurement, setpoint, state, dt):
-        position_error, velocity_error = tracking_errors(measurement, setpoint)
-        a = setpoint.qdd + self.kv * velocity_error + self.kp * position_error
-        tau = ra.mass_matrix(self.model, measurement.q) @ a + ra.bias_vector(self.model, measurement.q, measurement.qd)
-        return tau, jnp.concatenate([measurement.q, measurement.qd, measurement.qdd])
-
-    def parameter_estimate(self, state):
-        return state
-
-
 def measured(result):
     """The (q, qd, qdd) the controller saw at samples 0 .. N-2 (recorded one sample later)."""
     seen = np.asarray(result.estimates)[1:]
     return seen[:, :2], seen[:, 2:4], seen[:, 4:]
 
 
-@pytest.fixture(scope="module")
-def recorder():
-    return SensorRecorder(ra.sam.simple_chain(ESTIMATED), jnp.asarray(cl.KP), jnp.asarray(cl.KV))
-
-
-def test_ideal_sensor_sees_the_true_state_and_the_previous_interval_acceleration(plant, path, recorder):
-    result = cl.run(plant, recorder, path)
+def test_ideal_sensor_sees_the_true_state_and_the_previous_interval_acceleration(plant, path):
+    result = cl.run(plant, recorder(), path)
     q_seen, qd_seen, qdd_seen = measured(result)
     np.testing.assert_array_equal(q_seen, np.asarray(result.q)[:-1])
     np.testing.assert_array_equal(qd_seen, np.asarray(result.qd)[:-1])
@@ -147,22 +148,22 @@ def test_ideal_sensor_sees_the_true_state_and_the_previous_interval_acceleration
     np.testing.assert_array_equal(qdd_seen[0], path.qdd[0])
 
 
-def test_measurement_noise_statistics_seed_and_quantisation(plant, path, recorder):
+def test_measurement_noise_statistics_seed_and_quantisation(plant, path):
     std = np.array([2e-3, 1e-3])
-    noisy = cl.run(plant, recorder, path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=7)
+    noisy = cl.run(plant, recorder(), path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=7)
     q_seen, qd_seen, _ = measured(noisy)
     residual = q_seen - np.asarray(noisy.q)[:-1]
     np.testing.assert_allclose(residual.std(axis=0), std, rtol=0.05)
     assert np.all(np.abs(residual.mean(axis=0)) < 4 * std / np.sqrt(residual.shape[0]))
     assert abs(np.corrcoef(residual.T)[0, 1]) < 0.05
     np.testing.assert_allclose((qd_seen - np.asarray(noisy.qd)[:-1]).std(axis=0), [0.02, 0.01], rtol=0.05)
-    again = cl.run(plant, recorder, path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=7)
+    again = cl.run(plant, recorder(), path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=7)
     np.testing.assert_array_equal(np.asarray(again.estimates), np.asarray(noisy.estimates))
-    other = cl.run(plant, recorder, path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=8)
+    other = cl.run(plant, recorder(), path, noise=MeasurementNoise(q_std=std, qd_std=[0.02, 0.01]), seed=8)
     assert not np.allclose(np.asarray(other.estimates)[1:, :2], np.asarray(noisy.estimates)[1:, :2])
 
     quantum = np.array([1e-3, 5e-4])
-    quantised = cl.run(plant, recorder, path, noise=MeasurementNoise(q_quantum=quantum))
+    quantised = cl.run(plant, recorder(), path, noise=MeasurementNoise(q_quantum=quantum))
     q_seen, qd_seen, _ = measured(quantised)
     np.testing.assert_allclose(q_seen, np.round(np.asarray(quantised.q)[:-1] / quantum) * quantum, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(qd_seen, np.asarray(quantised.qd)[:-1])
@@ -181,10 +182,10 @@ def test_measurement_noise_apply_and_errors():
 
 
 @pytest.mark.slow
-def test_filtered_acceleration_is_a_low_pass_of_the_velocity_difference(plant, path, recorder):
+def test_filtered_acceleration_is_a_low_pass_of_the_velocity_difference(plant, path):
     """y_k = y_{k-1} + dt/(T + dt) ((qd_k - qd_{k-1})/dt - y_{k-1}), y_0 = qdd_d(0), on the measured qd."""
     time_constant = 0.02
-    result = cl.run(plant, recorder, path, sensor=SensorOptions("filtered", time_constant),
+    result = cl.run(plant, recorder(), path, sensor=SensorOptions("filtered", time_constant),
                     noise=MeasurementNoise(qd_std=[0.01, 0.01]))
     _, qd_seen, qdd_seen = measured(result)
     expected = [np.asarray(path.qdd[0])]
@@ -209,7 +210,7 @@ def test_torque_limits_clip_the_law(plant, path):
 
     def law(t, q, qd, q_d, qd_d, qdd_d):
         measurement = ra.control.Measurement(q, qd, jnp.zeros_like(q))
-        return controller(t, measurement, ra.control.Setpoint(q_d, qd_d, qdd_d), (), cl.DT)[0]
+        return controller(t, measurement, ra.control.Setpoint(q_d, qd_d, qdd_d), jnp.zeros(6), cl.DT)[0]
 
     unclipped = np.asarray(jax.jit(jax.vmap(law))(result.t, result.q, result.qd, result.q_desired,
                                                   result.qd_desired, result.qdd_desired))
@@ -242,7 +243,7 @@ def test_nonfinite_plant_stops_with_status_1_at_the_event(plant, path):
 
 def test_divergence_bound_stops_with_status_3(plant, path):
     bound = 1.4
-    result = cl.run(plant, ComputedTorque(plant, cl.KP, cl.KV), path, divergence_bound=bound, check=False)
+    result = cl.run(plant, recorder(plant), path, divergence_bound=bound, check=False)
     assert int(result.status) == 3
     failure_time = float(result.failure_time)
     q_fail, qd_fail = np.asarray(result.failure_q), np.asarray(result.failure_qd)
@@ -259,7 +260,7 @@ def test_divergence_bound_stops_with_status_3(plant, path):
 
 
 def test_nonfinite_control_stops_with_status_4(plant, path):
-    result = cl.run(plant, ComputedTorque(plant, [np.nan, 36.0], cl.KV), path, check=False)
+    result = cl.run(plant, recorder(plant, kp=[np.nan, 36.0]), path, check=False)
     assert int(result.status) == 4
     assert float(result.failure_time) == pytest.approx(cl.DT)
     np.testing.assert_array_equal(np.asarray(result.q), np.broadcast_to(path.q[0], result.q.shape))
@@ -306,7 +307,7 @@ def test_other_numbers_do_not_recompile(plant, path):
     other_path = point_to_point([0.3, 0.8], [-0.4, 1.6], duration=cl.DURATION, dt=cl.DT)
     with cl.count_compilations() as compilations:
         result = cl.run(ra.sam.simple_chain({**TRUE, "m2": 50.0, "Lc1": 0.7}),
-                        ComputedTorque(ra.sam.simple_chain({**ESTIMATED, "m1": 100.0}), [30.0, 25.0], [7.0, 6.0]),
+                        recorder(ra.sam.simple_chain({**ESTIMATED, "m1": 100.0}), [30.0, 25.0], [7.0, 6.0]),
                         other_path, schedule=payload_schedule(plant, [(1.5, 200.0)]),
                         noise=MeasurementNoise(q_std=1e-4, qd_std=1e-3, q_quantum=1e-5), torque_limit=[900.0, 800.0],
                         divergence_bound=50.0, seed=3)

@@ -28,6 +28,10 @@ def atomic_path(path):
     temporary = Path(temporary)
     try:
         yield temporary
+        # mkstemp creates 0600 files; give the result the permissions a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)

@@ -373,7 +373,8 @@ def _events(readers: list[Reader], duration: float) -> tuple[EventSpec, ...]:
                           time=reader.number("time", positive=True, unit="s"),
                           mass=reader.number("mass", nonnegative=True, unit="kg"))
         if not event.time < duration:
-            raise reader.error("time", f"a time inside the run (0, {duration}] s (simulation.duration)", event.time)
+            raise reader.error("time", f"a time inside the run, 0 < time < {duration} s (simulation.duration)",
+                               event.time)
         if events and not event.time > events[-1].time:
             raise reader.error("time", f"a time after the previous event's {events[-1].time} s", event.time)
         reader.finish()

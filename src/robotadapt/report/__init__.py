@@ -9,6 +9,9 @@ draws on the Agg canvas and never touches pyplot's global state.
   ``ScenarioOutput.extras["model_comparison"]``.
 * :func:`run_dynamic_terms`, :func:`run_cartesian_paths`, :func:`terms_along` -- the data
   behind the per-run figures, as plain arrays.
+
+The data functions (:mod:`robotadapt.report.data`) need no matplotlib: the names of
+:mod:`robotadapt.report.writer` (which imports it) load on first use.
 """
 
 from .data import (
@@ -21,10 +24,19 @@ from .data import (
     sample_indices,
     terms_along,
 )
-from .writer import THESIS_CAPTIONS, parameter_unit, thesis_case, thesis_figure_number, write_report
+
+_WRITER_NAMES = ("THESIS_CAPTIONS", "parameter_unit", "thesis_case", "thesis_figure_number", "write_report")
+
+
+def __getattr__(name):
+    if name in _WRITER_NAMES:
+        from . import writer
+
+        return getattr(writer, name)
+    raise AttributeError(f"module 'robotadapt.report' has no attribute {name!r}")
+
 
 __all__ = [
-    "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "THESIS_CAPTIONS", "model_comparison_series",
-    "parameter_unit", "run_cartesian_paths", "run_dynamic_terms", "sample_indices", "terms_along",
-    "thesis_case", "thesis_figure_number", "write_report",
+    "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "model_comparison_series", "run_cartesian_paths",
+    "run_dynamic_terms", "sample_indices", "terms_along", *_WRITER_NAMES,
 ]

@@ -82,6 +82,10 @@ _NUMPY = {
     "ge": np.greater_equal,
 }
 
+# Relative cost of evaluating an operation (an addition or a multiplication counts 1).
+_WEIGHT = {"sin": 8, "cos": 8, "tan": 12, "exp": 8, "log": 8, "atan2": 12, "acos": 12, "asin": 12, "atan": 10,
+           "sqrt": 4, "rsqrt": 4, "div": 4, "pow": 16, "tanh": 10, "integer_pow": 2}
+
 DEFAULT_COPY_LIMIT = 24
 """Materialise a value used ``u >= 2`` times once copying it would cost ``(u - 1) * size >= 24`` operations."""
 
@@ -479,7 +483,7 @@ def _materialised(order, users, copy_limit):
         if node.kind != "op":
             size[id(node)] = 0
             continue
-        local = 1 + sum(size[id(a)] for a in node.args if isinstance(a, _Node))
+        local = _WEIGHT.get(node.primitive.name, 1) + sum(size[id(a)] for a in node.args if isinstance(a, _Node))
         count = users.get(id(node), 0)
         if count >= 2 and node.primitive.name in _NOT_COPIED:
             local = 0
@@ -561,7 +565,7 @@ def is_scalar_array(x) -> bool:
     return isinstance(x, np.ndarray) and x.dtype == object
 
 
-def scalarize(fn: Callable, *example_args, copy_limit: int = DEFAULT_COPY_LIMIT) -> Callable:
+def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Callable:
     """A version of ``fn`` that takes and returns pytrees of object arrays of scalars.
 
     Parameters
@@ -595,6 +599,8 @@ def scalarize(fn: Callable, *example_args, copy_limit: int = DEFAULT_COPY_LIMIT)
     >>> [float(x) for x in out]
     [3.0, 7.0]
     """
+    import os
+    copy_limit = int(os.environ.get("RA_COPY_LIMIT", DEFAULT_COPY_LIMIT)) if copy_limit is None else copy_limit
     closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*example_args)
     in_tree = jax.tree.structure(example_args)
     out_tree = jax.tree.structure(out_shape)

@@ -396,7 +396,8 @@ def scenario_metrics(output: ScenarioOutput) -> dict:
     """The ``metrics.json`` document of one scenario.
 
     ``{"scenario": name, "status": "completed" | "failed", "runs": {run: entry}, "claims": [...]}``
-    plus ``"best_fit"`` (case 1) or ``"model_comparison"`` (summary of Figure 2.4's terms).
+    plus ``"model_comparison"`` (summary of Figure 2.4's terms) for a model comparison; case 1's
+    runs carry their ``"best_fit"``.
     """
     runs = {name: run.metrics for name, run in output.runs.items()}
     failed = [name for name, entry in runs.items() if entry["status"] != "completed"]
@@ -404,8 +405,6 @@ def scenario_metrics(output: ScenarioOutput) -> dict:
                 "claims": [claim_dict(claim) for claim in output.claims]}
     if failed:
         document["failed_runs"] = failed
-    if "best_fit" in output.extras:
-        document["best_fit"] = output.extras["best_fit"]
     if "comparison_summary" in output.extras:
         document["model_comparison"] = output.extras["comparison_summary"]
     return _json_ready(document)

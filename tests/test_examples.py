@@ -1,0 +1,53 @@
+"""The controller examples run, drive every SAM plant, and print sensible errors (slow: each compiles two loops)."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+import subprocess
+import sys
+
+import pytest
+
+EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
+SCRIPTS = ["pd_scheduled", "computed_torque", "spong_ortega", "craig_adaptive", "slotine_li", "augmented_adaptive"]
+PLANTS = ("simple", "complex, gravity", "complex, balanced")
+LINE = re.compile(r"^\s+(?P<plant>simple|complex, gravity|complex, balanced)\s+max \|E\| theta1 = (?P<theta1>\S+) rad, "
+                  r"x = (?P<x>\S+) m, hand (?P<hand>\S+) m; last 2 s: x (?P<late>\S+) m$", re.MULTILINE)
+
+
+def run_example(name, *arguments, cwd):
+    completed = subprocess.run([sys.executable, str(EXAMPLES / f"{name}.py"), *arguments], cwd=cwd,
+                               capture_output=True, text=True, timeout=900)
+    assert completed.returncode == 0, completed.stderr[-3000:]
+    return completed.stdout
+
+
+def errors_by_plant(output):
+    return {m["plant"]: {k: float(m[k]) for k in ("theta1", "x", "hand", "late")} for m in LINE.finditer(output)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_example_drives_both_sam_plants(name, tmp_path):
+    output = run_example(name, cwd=tmp_path)
+    errors = errors_by_plant(output)
+    assert set(errors) == set(PLANTS), output
+    for plant, values in errors.items():
+        assert all(0.0 <= v < 0.5 for v in values.values()), (plant, values)
+    # The simple model has no gravity: only the augmented model removes the complex plant's static x error.
+    gravity, balanced = errors["complex, gravity"]["late"], errors["complex, balanced"]["late"]
+    if name == "augmented_adaptive":
+        assert gravity < 0.02
+        theta_g = float(re.search(r"adapted theta_g = (\S+) kg m", output.split("complex, gravity")[1])[1])
+        assert abs(theta_g - 104.355) < 0.1 * 104.355
+    else:
+        assert gravity > 3 * balanced
+    assert list(tmp_path.iterdir()) == [], "examples write nothing unless asked"
+
+
+@pytest.mark.slow
+def test_example_writes_csv_when_asked(tmp_path):
+    run_example("computed_torque", "--csv", str(tmp_path / "out"), cwd=tmp_path)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "complex-balanced.csv", "complex-gravity.csv", "simple.csv"]
