@@ -4,7 +4,10 @@
     P_hat <- proj( P_hat + dt Gamma (M(q; P_hat)^-1 Y)^T E1 )   (eqs 3.16-3.18)
 
 The estimated mass matrix is inverted, so it must stay positive definite: lower bounds on every
-entry of P (eq 3.28) guarantee M11 = P0 + P1 + (P2 + P3) d2^2 > 0 and M22 = P2 + P3 > 0.
+entry of P (eq 3.28) guarantee M11 = P0 + P1 + (P2 + P3) d2^2 > 0 and M22 = P2 + P3 > 0; upper
+bounds (about twice Table 4.1's guesses) stop the drift the complex plant's gravity causes. That
+gravity, which the simple model cannot represent, still drives the estimates to their bounds and the
+hand about a metre off in x for a while; ``augmented_adaptive.py`` gives the model the missing term.
 
 Run: ``python examples/craig_adaptive.py [--csv DIR]``.
 """
@@ -15,7 +18,7 @@ from robotadapt.control import AdaptationLaw, CraigAdaptive
 
 model = ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_ESTIMATED)
 gamma = _sam.adaptation_gain(model, _sam.reference(), time_constant=1.0)
-law = AdaptationLaw(gamma, lower=[5.0, 5.0, 5.0, 5.0], upper=[400.0, 400.0, 200.0, 200.0])
+law = AdaptationLaw(gamma, lower=[5.0, 5.0, 5.0, 5.0], upper=[300.0, 300.0, 100.0, 100.0])
 controller = CraigAdaptive(model, _sam.KP, _sam.KV, _sam.PSI, law)
 
 

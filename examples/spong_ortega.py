@@ -7,8 +7,10 @@
 ``M_o, V_o, G_o`` are the simple model at Table 4.1's initial estimates P_o (eq 3.28); Y (eq 3.29)
 uses the measured motion, whose acceleration is one sample old. That closes a loop through the
 acceleration with gain ~ M^-1 (M(P_hat) - M(P_o)): it diverges once the mass-estimate error nears
-the plant's effective mass (42-100 kg in x on the complex plant). Bounds on the estimates keep it
-below that, so the same controller runs on every plant. Only P0 + P1 and P2 + P3 are identifiable
+the plant's effective mass (42-100 kg in x on the complex plant). Upper bounds on the masses keep
+P2 + P3 - P_o,2 - P_o,3 below 42 kg, so the same controller runs on every plant; P0 and P1 move
+together (equal columns and gains), so their box must hold the line P0 - P1 = const the estimates
+follow. Only P0 + P1 and P2 + P3 are identifiable
 (eq 3.29 has equal columns); on the simple plant they converge to 112.1 and 77.7.
 
 Run: ``python examples/spong_ortega.py [--csv DIR]``.
@@ -20,7 +22,7 @@ from robotadapt.control import AdaptationLaw, SpongOrtegaAdaptive
 
 model = ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_ESTIMATED)
 gamma = _sam.adaptation_gain(model, _sam.reference(), time_constant=1.0)
-law = AdaptationLaw(gamma, lower=[60.0, 100.0, 5.0, 5.0], upper=[150.0, 250.0, 50.0, 25.0])
+law = AdaptationLaw(gamma, lower=[5.0, 5.0, 5.0, 5.0], upper=[150.0, 250.0, 50.0, 25.0])
 controller = SpongOrtegaAdaptive(model, _sam.KP, _sam.KV, _sam.PSI, law)
 
 

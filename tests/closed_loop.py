@@ -136,18 +136,21 @@ def error_ode_solution(kp, kv, e0, ed0, times):
 LIFT = dict(m1=30.0, r1=0.4, Izz1=2.0, m2=60.0, r2=0.5, Izz2=4.0, m3=40.0, r3=1.0, g=9.81)
 
 
-def lift_chain(g: float = LIFT["g"], **overrides) -> ra.Chain:
-    """The lift robot as a modified-DH chain, coordinates ``(theta1, d2)``."""
+def lift_chain(**overrides) -> ra.Chain:
+    """The lift robot as a modified-DH chain, coordinates ``(theta1, d2)``; ``overrides`` change :data:`LIFT`."""
     p = {**LIFT, **overrides}
+
+    def axial(izz):  # a flat disc about its axis: Ixx = Iyy = Izz / 2
+        return np.diag([izz / 2, izz / 2, izz])
+
     return ra.Chain(
         [
-            ra.Link(joint="revolute", mass=p["m1"], com=[p["r1"], 0.0, 0.0], inertia=np.diag([p["Izz1"] / 2, p["Izz1"] / 2, p["Izz1"]]),
+            ra.Link(joint="revolute", mass=p["m1"], com=[p["r1"], 0.0, 0.0], inertia=axial(p["Izz1"]),
                     name="turntable"),
-            ra.Link(joint="prismatic", mass=p["m2"], com=[p["r2"], 0.0, 0.0], inertia=np.diag([p["Izz2"] / 2, p["Izz2"] / 2, p["Izz2"]]),
-                    name="column"),
+            ra.Link(joint="prismatic", mass=p["m2"], com=[p["r2"], 0.0, 0.0], inertia=axial(p["Izz2"]), name="column"),
             ra.Link(a=p["r3"], joint="fixed", mass=p["m3"], name="payload"),
         ],
-        gravity=(0.0, 0.0, -g),
+        gravity=(0.0, 0.0, -p["g"]),
     )
 
 

@@ -148,7 +148,8 @@ def too_heavy_start(model, **kwargs):
     return SpongOrtegaAdaptive(model, cl.KP, cl.KV, cl.PSI, kwargs.pop("law"), initial_estimate=start, **kwargs)
 
 
-def test_one_sample_old_acceleration_diverges_when_the_mass_error_exceeds_the_plant_mass(plant, model, reference, gamma):
+def test_one_sample_old_acceleration_diverges_when_the_mass_error_exceeds_the_plant_mass(plant, model, reference,
+                                                                                       gamma):
     """tau contains (M(P_hat) - M(P_o)) qdd_{k-1}, so qdd_k ~ M^-1 (M(P_hat) - M(P_o)) qdd_{k-1}: a loop gain > 1."""
     gain = (250.0 + 10.0 - 25.0 - 10.0) / (cl.TRUE["m2"] + cl.TRUE["m3"])
     assert gain > 2.5
@@ -161,7 +162,7 @@ def test_one_sample_old_acceleration_diverges_when_the_mass_error_exceeds_the_pl
 
 
 def test_projection_keeps_the_same_case_bounded(plant, model, reference, gamma):
-    """Bounds that keep the mass-estimate error below 60 % of the plant's mass; the start is projected after one sample."""
+    """Bounds keeping the mass-estimate error below 60 % of the plant's mass; the start is projected after a sample."""
     lower, upper = np.array([1.0, 1.0, 1.0, 1.0]), np.array([500.0, 500.0, 60.0, 20.0])
     assert (upper[2] + upper[3] - 35.0) / (cl.TRUE["m2"] + cl.TRUE["m3"]) < 0.6
     result = cl.run(plant, too_heavy_start(model, law=AdaptationLaw(gamma, lower=lower, upper=upper)), reference,
@@ -239,7 +240,8 @@ def test_sigma_leakage_relaxes_to_the_reference_without_overshoot():
             values.append(law.step(values[-1], reference, jnp.zeros(2), jnp.array([1.0]), dt))
         values = np.array(values)
         h = gamma * sigma * dt
-        expected = np.asarray(reference) + (np.asarray(estimate) - np.asarray(reference)) * (1 + h) ** -np.arange(51)[:, None]
+        decay = (1 + h) ** -np.arange(51)[:, None]
+        expected = np.asarray(reference) + (np.asarray(estimate) - np.asarray(reference)) * decay
         np.testing.assert_allclose(values, expected, rtol=1e-12)
         assert np.all(np.diff(np.abs(values - np.asarray(reference)), axis=0) <= 0)
     # For small h it is the exponential relaxation to O(h).
@@ -275,7 +277,8 @@ def test_adaptation_law_errors():
         AdaptationLaw(np.ones((2, 3)))
     with pytest.raises(ModelError, match=r"lower must have shape \(2,\) like gamma, got \(3,\)"):
         AdaptationLaw([1.0, 1.0], lower=[0.0, 0.0, 0.0])
-    with pytest.raises(ModelError, match=r"lower must not exceed upper, got lower = \[0.0, 2.0\] and upper = \[1.0, 1.0\]"):
+    with pytest.raises(ModelError, match=r"lower must not exceed upper, got lower = \[0.0, 2.0\] and upper = "
+                                         r"\[1.0, 1.0\]"):
         AdaptationLaw([1.0, 1.0], lower=[0.0, 2.0], upper=[1.0, 1.0])
     with pytest.raises(ModelError, match=r"gamma entries must be >= 0, got \[1.0, -1.0\]"):
         AdaptationLaw([1.0, -1.0])
@@ -314,7 +317,8 @@ def test_augmented_model_errors():
         AugmentedModel(base, [constant_force(1, "J")], [1.0])
     with pytest.raises(ModelError, match=r"basis term 'far' acts on coordinate 2, but the model has coordinates 0..1"):
         AugmentedModel(base, [constant_force(2, "far")], [1.0])
-    with pytest.raises(ModelError, match=r"basis term 'b': kind must be one of \('gravity', 'velocity'\), got 'inertia'"):
+    with pytest.raises(ModelError, match=r"basis term 'b': kind must be one of \('gravity', 'velocity'\), "
+                                         r"got 'inertia'"):
         BasisTerm("b", 0, lambda q, qd: q[..., 0], "inertia")
 
 
@@ -339,7 +343,8 @@ def test_augmented_model_removes_a_bias_the_plain_model_cannot():
     assert errors["plain"] > 0.05, errors
     assert errors["augmented"] < 0.02 * errors["plain"], errors
     oracles.compare("augmented model: adapted bias vs (m2 + m3) g", estimates["augmented"][2], bias, rtol=0.01 * bias)
-    oracles.compare("augmented model: adapted lifted mass vs m2 + m3", estimates["augmented"][1], mass, rtol=0.02 * mass)
+    oracles.compare("augmented model: adapted lifted mass vs m2 + m3", estimates["augmented"][1], mass,
+                    rtol=0.02 * mass)
     oracles.compare("augmented model: adapted base inertia vs closed form", estimates["augmented"][0], inertia,
                     rtol=0.02 * inertia)
 

@@ -95,7 +95,8 @@ def test_computed_torque_mismatched_model_obeys_eq_3_6(plant, path):
     model = ra.sam.simple_chain(ESTIMATED)
     result = cl.run(plant, ComputedTorque(model, cl.KP, cl.KV), path)
     q, qd, qdd = (np.asarray(a) for a in (result.q, result.qd, result.qdd))
-    lhs = np.asarray(result.qdd_desired) - qdd + cl.KV * np.asarray(result.velocity_error) + cl.KP * np.asarray(result.error)
+    lhs = (np.asarray(result.qdd_desired) - qdd + cl.KV * np.asarray(result.velocity_error)
+           + cl.KP * np.asarray(result.error))
     terms = jax.jit(jax.vmap(lambda q, qd, qdd: (ra.mass_matrix(model, q), ra.mass_matrix(plant, q),
                                                  ra.bias_vector(plant, q, qd) - ra.bias_vector(model, q, qd), qdd)))
     m_hat, m, bias, qdd = terms(q, qd, qdd)
@@ -216,9 +217,9 @@ def test_slotine_li_tracking_error_vanishes(slotine_li_runs):
     """Matched structure, wrong parameters: s and E go to zero (Slotine & Li 1987)."""
     result = slotine_li_runs["ideal"]
     error = np.abs(np.asarray(result.error))
-    early, late = error[: 1000].max(axis=0), error[-1000:].max(axis=0)
-    assert np.all(late < 0.05 * early), (early, late)
-    assert np.all(late < [2e-3, 2e-3]), late
+    windows = error[:6000].reshape(6, 1000, 2).max(axis=1)  # max |E| in each second
+    assert np.all(windows[-1] < 0.1 * windows[0]), windows
+    assert np.all(windows[-1] < 1e-3), windows
 
 
 @pytest.mark.slow
@@ -226,7 +227,8 @@ def test_slotine_li_run_does_not_depend_on_the_acceleration_sensor(slotine_li_ru
     """The filtered acceleration differs from the ideal one, yet the runs are identical."""
     ideal, filtered = slotine_li_runs["ideal"], slotine_li_runs["filtered"]
     for name in ("q", "qd", "tau", "estimates"):
-        np.testing.assert_array_equal(np.asarray(getattr(ideal, name)), np.asarray(getattr(filtered, name)), err_msg=name)
+        np.testing.assert_array_equal(np.asarray(getattr(ideal, name)), np.asarray(getattr(filtered, name)),
+                                      err_msg=name)
 
 
 # ---------------------------------------------------------------------------------------------

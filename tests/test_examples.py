@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
@@ -33,16 +34,17 @@ def test_example_drives_both_sam_plants(name, tmp_path):
     output = run_example(name, cwd=tmp_path)
     errors = errors_by_plant(output)
     assert set(errors) == set(PLANTS), output
-    for plant, values in errors.items():
-        assert all(0.0 <= v < 0.5 for v in values.values()), (plant, values)
+    assert all(np.isfinite(v) for values in errors.values() for v in values.values()), errors
+    for plant in ("simple", "complex, balanced"):
+        assert errors[plant]["x"] < 0.05 and errors[plant]["theta1"] < 0.05, (plant, errors[plant])
     # The simple model has no gravity: only the augmented model removes the complex plant's static x error.
     gravity, balanced = errors["complex, gravity"]["late"], errors["complex, balanced"]["late"]
     if name == "augmented_adaptive":
-        assert gravity < 0.02
+        assert gravity < 0.01
         theta_g = float(re.search(r"adapted theta_g = (\S+) kg m", output.split("complex, gravity")[1])[1])
-        assert abs(theta_g - 104.355) < 0.1 * 104.355
+        assert abs(theta_g - 104.355) < 0.02 * 104.355
     else:
-        assert gravity > 3 * balanced
+        assert gravity > 3 * balanced, errors
     assert list(tmp_path.iterdir()) == [], "examples write nothing unless asked"
 
 

@@ -183,15 +183,17 @@ def test_measurement_noise_apply_and_errors():
 
 @pytest.mark.slow
 def test_filtered_acceleration_is_a_low_pass_of_the_velocity_difference(plant, path):
-    """y_k = y_{k-1} + dt/(T + dt) ((qd_k - qd_{k-1})/dt - y_{k-1}), y_0 = qdd_d(0), on the measured qd."""
+    """y_k = y_{k-1} + dt/(T + dt) ((qd_k - qd_{k-1})/dt - y_{k-1}) on the measured qd, from y_{-1} = qdd_d(0)
+    and qd_{-1} = qd_d(0) (the plant's true start)."""
     time_constant = 0.02
     result = cl.run(plant, recorder(), path, sensor=SensorOptions("filtered", time_constant),
                     noise=MeasurementNoise(qd_std=[0.01, 0.01]))
     _, qd_seen, qdd_seen = measured(result)
-    expected = [np.asarray(path.qdd[0])]
-    for k in range(1, qd_seen.shape[0]):
-        raw = (qd_seen[k] - qd_seen[k - 1]) / cl.DT
-        expected.append(expected[-1] + cl.DT / (time_constant + cl.DT) * (raw - expected[-1]))
+    expected, previous, estimate = [], np.asarray(path.qd[0]), np.asarray(path.qdd[0])
+    for velocity in qd_seen:
+        estimate = estimate + cl.DT / (time_constant + cl.DT) * ((velocity - previous) / cl.DT - estimate)
+        expected.append(estimate)
+        previous = velocity
     oracles.compare("filtered acceleration sensor vs first-order recursion", qdd_seen, np.array(expected), rtol=1e-9)
 
 
@@ -348,7 +350,8 @@ def test_simulate_input_errors(plant, path):
         simulate(plant, ComputedTorque(three_dof, 1.0, 1.0), path)
     with pytest.raises(ModelError, match=r"reference must provide t, q, qd, qdd sample arrays; it has no 'qdd'"):
         simulate(plant, controller, type("R", (), {"t": path.t, "q": path.q, "qd": path.qd})())
-    with pytest.raises(ModelError, match=r"reference.t must be a 1-D array of at least 2 sample times, got shape \(1,\)"):
+    with pytest.raises(ModelError, match=r"reference.t must be a 1-D array of at least 2 sample times, got shape "
+                                         r"\(1,\)"):
         simulate(plant, controller, Samples([0.0]))
     with pytest.raises(ModelError, match=r"reference.q must have shape \(3, 2\), got \(3, 3\)"):
         simulate(plant, controller, Samples([0.0, 0.1, 0.2], n=3))
@@ -461,7 +464,8 @@ def test_timeseries_columns_and_csv_round_trip(tmp_path):
     assert rows[0] == list(columns)
     table = np.array(rows[1:], dtype=float)
     assert table.shape == (201, len(columns))
-    expected = {"t": result.t, "q_x": np.asarray(result.q)[:, 1], "q_theta1_desired": np.asarray(result.q_desired)[:, 0],
+    expected = {"t": result.t, "q_x": np.asarray(result.q)[:, 1],
+                "q_theta1_desired": np.asarray(result.q_desired)[:, 0],
                 "error_x": np.asarray(result.error)[:, 1], "tau_theta1": np.asarray(result.tau)[:, 0],
                 "estimate_m3": np.asarray(result.estimates)[:, 1]}
     for name, values in expected.items():

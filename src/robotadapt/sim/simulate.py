@@ -243,7 +243,8 @@ def _scan(parts, carry, inputs, substeps, layout):
         return jax.lax.scan(lambda c, x: _step(parts, substeps, c, x), carry, inputs)
     if layout != "scalar":
         raise ModelError(f"layout must be 'scalar' or 'stacked', got {layout!r}")
-    dynamic, static = eqx.partition(parts, eqx.is_array)
+    # Traced leaves are the step's inputs; NumPy leaves (a Structure's) stay constants it folds.
+    dynamic, static = eqx.partition(parts, lambda leaf: isinstance(leaf, jax.Array))
 
     def step(dynamic, carry, x):
         return _step(eqx.combine(dynamic, static), substeps, carry, x)
@@ -271,9 +272,7 @@ def _scan(parts, carry, inputs, substeps, layout):
     return final, jax.tree.unflatten(record_def, records)
 
 
-@eqx.filter_jit
-def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps,
-              layout="scalar"):
+def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps, layout):
     t = reference.t
     dt = t[1] - t[0]
     parts = _Parts(plant, controller, schedule, noise, sensor, torque_limit, divergence_bound, dt)
@@ -288,6 +287,102 @@ def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limi
         failure_time=final.failure_time, failure_q=final.failure_q, failure_qd=final.failure_qd,
         coordinate_names=plant.coordinate_names, parameter_names=controller.model.parameter_names,
     )
+
+
+@eqx.filter_jit
+def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps,
+              layout="scalar"):
+    """The compiled loop on the arguments :func:`prepare` returns; every array leaf is traced.
+
+    Batched runners ``vmap`` it over any numeric leaf (``substeps`` and ``layout`` are static).
+    :func:`simulate` and :func:`robotadapt.sim.batch.simulate_batch` compile the faster
+    :func:`_simulate_structured`, which fixes the models' geometry as constants.
+    """
+    return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
+                substeps, layout)
+
+
+class Structure:
+    """The array leaves of a model that its :attr:`~AbstractModel.parameters` do not depend on.
+
+    DH constants, gravity, the affine map of a linear-in-parameters model: numbers that fix
+    the model's geometry rather than its parameters. Compiled as constants, they let the
+    scalarized step fold ``cos(0)``, ``sin(pi/2)`` and the zero entries of a parameter map; a
+    different geometry compiles anew (it is part of the jit cache key), a different parameter
+    value does not. Hashable by value.
+    """
+
+    def __init__(self, leaves):
+        self.leaves = tuple(None if leaf is None else np.asarray(leaf) for leaf in leaves)
+        self._key = tuple(None if leaf is None else (leaf.shape, leaf.dtype.str, leaf.tobytes()) for leaf in self.leaves)
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, Structure) and self._key == other._key
+
+
+def split_structure(model):
+    """``(rest, structure)``: ``model`` without its geometry leaves, and those leaves as a :class:`Structure`.
+
+    ``merge_structure(rest, structure)`` rebuilds ``model``. A leaf belongs to the structure
+    when ``model.parameters`` does not depend on it (found by tracing ``parameters``).
+    """
+    leaves, treedef = jax.tree.flatten(model)
+    array_positions = [i for i, leaf in enumerate(leaves) if eqx.is_array(leaf)]
+
+    def parameters(*arrays):
+        rebuilt = list(leaves)
+        for position, array in zip(array_positions, arrays):
+            rebuilt[position] = array
+        return jax.tree.unflatten(treedef, rebuilt).parameters
+
+    closed = jax.make_jaxpr(parameters)(*[leaves[i] for i in array_positions])
+    used = {id(v) for eqn in closed.jaxpr.eqns for v in eqn.invars} | {id(v) for v in closed.jaxpr.outvars}
+    fixed = set()
+    for position, var in zip(array_positions, closed.jaxpr.invars):
+        if id(var) not in used and not isinstance(leaves[position], jax.core.Tracer):
+            fixed.add(position)
+    rest = [_MOVED if i in fixed else leaf for i, leaf in enumerate(leaves)]
+    structure = Structure([leaves[i] if i in fixed else None for i in range(len(leaves))])
+    return jax.tree.unflatten(treedef, rest), (treedef, structure)
+
+
+class _Moved:
+    """Placeholder for a leaf moved into a :class:`Structure` (static, hashable by identity)."""
+
+    def __repr__(self):
+        return "<moved to Structure>"
+
+
+_MOVED = _Moved()
+
+
+def merge_structure(rest, split):
+    """Inverse of :func:`split_structure`: put the structure leaves (NumPy constants) back into ``rest``."""
+    treedef, structure = split
+    leaves = jax.tree.leaves(rest)
+    merged = [fixed if fixed is not None else leaf for leaf, fixed in zip(leaves, structure.leaves)]
+    return jax.tree.unflatten(treedef, merged)
+
+
+def _split_parts(plant, controller):
+    plant_rest, plant_split = split_structure(plant)
+    model_rest, model_split = split_structure(controller.model)
+    controller_rest = eqx.tree_at(lambda c: c.model, controller, model_rest)
+    return plant_rest, controller_rest, (plant_split, model_split)
+
+
+@eqx.filter_jit
+def _simulate_structured(plant_rest, controller_rest, splits, reference, schedule, noise, sensor, torque_limit,
+                         divergence_bound, key, substeps, layout="scalar"):
+    """:func:`_simulate` with the plant's and the controller model's geometry compiled as constants."""
+    plant_split, model_split = splits
+    plant = merge_structure(plant_rest, plant_split)
+    controller = eqx.tree_at(lambda c: c.model, controller_rest, merge_structure(controller_rest.model, model_split))
+    return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
+                substeps, layout)
 
 
 def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
@@ -372,7 +467,8 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
         raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
     arguments = prepare(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
                         torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed)
-    result = _simulate(*arguments, int(substeps))
+    plant_rest, controller_rest, splits = _split_parts(arguments[0], arguments[1])
+    result = _simulate_structured(plant_rest, controller_rest, splits, *arguments[2:], int(substeps))
     if check:
         result.raise_for_status()
     return result

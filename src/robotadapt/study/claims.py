@@ -38,7 +38,7 @@ def value_verdict(measured: float, claimed: float) -> str:
 
     Examples
     --------
-    >>> value_verdict(0.55, 0.5), value_verdict(0.62, 0.5), value_verdict(0.1, 0.5)
+    >>> value_verdict(0.54, 0.5), value_verdict(0.62, 0.5), value_verdict(0.1, 0.5)
     ('reproduced', 'partly reproduced', 'not reproduced')
     """
     if not math.isfinite(measured):

@@ -176,9 +176,8 @@ def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
     entry["status"] = "completed"
     entry.update(tracking_metrics(result, plant))
     if scenario.events:
-        last = scenario.events[-1].time
-        entry["max_cartesian_error_after_last_event_m"] = tracking_metrics(result, plant, start_time=last)[
-            "max_cartesian_error_m"]
+        entry["max_abs_error_after_last_event"] = tracking_metrics(result, start_time=scenario.events[-1].time)[
+            "max_abs_error"]
     if spec.adaptation is not None:
         estimates = np.asarray(result.estimates)
         entry["initial_parameters"] = dict(zip(result.parameter_names, map(float, estimates[0])))
