@@ -20,11 +20,11 @@ import argparse
 import pathlib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import robotadapt as ra
 from robotadapt.control import THESIS_GAIN_SPEC, adaptation_gains, design_pd_gains
-from robotadapt.control._common import solve_columns
 from robotadapt.reference import sinusoids
 from robotadapt.sim import simulate, tracking_metrics, write_csv
 
@@ -61,8 +61,8 @@ def adaptation_gain(model, trajectory, time_constant: float) -> np.ndarray:
     :func:`robotadapt.control.adaptation_gains` on samples of ``M_o^-1 Y`` (eq 3.26) along the
     desired motion; parameters the motion does not excite (none here) would raise.
     """
-    samples = jax.jit(jax.vmap(lambda q, qd, qdd: solve_columns(ra.mass_matrix(model, q),
-                                                                 ra.regressor(model, q, qd, qdd))))(
+    samples = jax.jit(jax.vmap(lambda q, qd, qdd: jnp.linalg.solve(ra.mass_matrix(model, q),
+                                                                    ra.regressor(model, q, qd, qdd))))(
         trajectory.q, trajectory.qd, trajectory.qdd)
     gains = adaptation_gains(np.asarray(samples), DT, KP, KV, [PSI] * 2, time_constant=time_constant,
                              parameter_names=model.parameter_names)

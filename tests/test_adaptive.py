@@ -26,7 +26,6 @@ from robotadapt.control import (
     lyapunov_function,
     lyapunov_matrices,
 )
-from robotadapt.control._common import solve_columns
 from robotadapt.errors import ModelError, SimulationError
 from robotadapt.model.augmented import AugmentedModel, BasisTerm, constant_force, coulomb_friction, viscous_friction
 from robotadapt.sim import MeasurementNoise, payload_schedule
@@ -54,7 +53,10 @@ def reference():
 @pytest.fixture(scope="module")
 def gamma(model, reference):
     """Diagonal Gamma for a 0.5 s convergence time constant (gains.adaptation_gains on M_o^-1 Y)."""
-    u = jax.jit(jax.vmap(lambda q, qd, qdd: solve_columns(ra.mass_matrix(model, q), ra.regressor(model, q, qd, qdd))))
+    def u(q, qd, qdd):  # M_o^-1 Y (eq 3.26)
+        return jnp.linalg.solve(ra.mass_matrix(model, q), ra.regressor(model, q, qd, qdd))
+
+    u = jax.jit(jax.vmap(u))
     samples = np.asarray(u(reference.q, reference.qd, reference.qdd))
     return np.asarray(adaptation_gains(samples, cl.DT, cl.KP, cl.KV, [cl.PSI] * 2, time_constant=0.5).gamma)
 

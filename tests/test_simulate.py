@@ -284,6 +284,7 @@ def test_batched_status_message_names_the_element():
 # batching and compilation
 
 
+@pytest.mark.slow
 def test_vmap_over_payload_masses_equals_a_loop(plant, path):
     controller = mismatched_controller()
     schedules = [payload_schedule(plant, [(2.0, mass)]) for mass in (10.0, 80.0, 225.0)]

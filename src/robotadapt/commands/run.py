@@ -64,8 +64,8 @@ def register(subparsers) -> None:
 class ProgressBar:
     """A text progress bar on a stream: redrawn in place on a terminal, one line per step otherwise."""
 
-    def __init__(self, stream=sys.stderr, width: int = 28):
-        self.stream = stream
+    def __init__(self, stream=None, width: int = 28):
+        self.stream = sys.stderr if stream is None else stream
         self.width = width
         self.started = time.perf_counter()
         self.interactive = hasattr(stream, "isatty") and stream.isatty()

@@ -2,7 +2,8 @@
 
 Everything is explicit in the output: the parameter sets expanded to numbers, the gains
 designed from their specification, the default ``psi`` and bounds filled in. The TOML
-output loads back to the same scenario (``robotadapt run`` accepts it as a file).
+output of a scenario loads back to the same scenario (``robotadapt run`` accepts it as a
+file); a suite prints one such document per member scenario, each under a comment header.
 """
 
 from __future__ import annotations

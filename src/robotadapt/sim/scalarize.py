@@ -86,8 +86,8 @@ _NUMPY = {
 _WEIGHT = {"sin": 8, "cos": 8, "tan": 12, "exp": 8, "log": 8, "atan2": 12, "acos": 12, "asin": 12, "atan": 10,
            "sqrt": 4, "rsqrt": 4, "div": 4, "pow": 16, "tanh": 10, "integer_pow": 2}
 
-DEFAULT_COPY_LIMIT = 24
-"""Materialise a value used ``u >= 2`` times once copying it would cost ``(u - 1) * size >= 24`` operations."""
+BATCH_COPY_LIMIT = 24
+"""The ``copy_limit`` that measured fastest for batches of runs (``docs/performance.md``)."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -101,7 +101,7 @@ class _Node:
 
     def __init__(self, kind, dtype, primitive=None, params=None, args=(), value=None, source=None, index=0):
         self.kind = kind              # "input", "op" or "part"
-        self.dtype = np.dtype(dtype)
+        self.dtype = dtype            # a NumPy dtype, or JAX's extended dtypes (PRNG keys)
         self.primitive = primitive
         self.params = params
         self.args = args              # operand scalars (nodes or NumPy scalars)
@@ -122,6 +122,10 @@ class _Fallback:
         self.in_avals = in_avals
         self.n_outputs = n_outputs
         self.results = None
+
+
+def _is_floating(dtype) -> bool:
+    return jnp.issubdtype(dtype, jnp.floating)
 
 
 def _is_known(x) -> bool:
@@ -162,17 +166,28 @@ def _params_key(params):
 
 
 class _Graph:
-    """Builds the scalar graph with folding and merging of identical operations."""
+    """Builds the scalar graph with folding and merging of identical operations.
 
-    def __init__(self):
+    ``one`` is the input node of the run-time ``1.0`` that materialisations divide by.
+    """
+
+    def __init__(self, one):
         self.merged = {}
+        self.one = one
+
+    def store(self, x):
+        """``x`` materialised: ``x / one`` for a floating-point value that is not an input or known."""
+        if not isinstance(x, _Node) or x.kind != "op" or not _is_floating(x.dtype):
+            return x
+        if x.primitive is jax.lax.div_p and x.args[1] is self.one:
+            return x
+        return self.op(jax.lax.div_p, {}, (x, self.one), x.dtype)
 
     def _arg_key(self, a):
         return ("n", id(a)) if isinstance(a, _Node) else ("c", a.dtype.str, a.tobytes())
 
     def op(self, primitive, params, scalars, dtype):
         """The scalar ``primitive(*scalars)``, folded or merged where possible."""
-        dtype = np.dtype(dtype)
         name = primitive.name
         if all(_is_known(s) for s in scalars):
             return self._fold(primitive, params, scalars, dtype)
@@ -238,7 +253,7 @@ class _Graph:
         if name == "integer_pow" and params.get("y") == 1:
             return scalars[0]
         if name in ("convert_element_type", "copy", "copy_p", "stop_gradient"):
-            if np.dtype(getattr(scalars[0], "dtype", None)) == dtype:
+            if getattr(scalars[0], "dtype", None) == dtype:
                 return scalars[0]
         return None
 
@@ -417,6 +432,9 @@ def _interpret(graph, jaxpr, consts, args):
             outs = _elementwise(graph, eqn, operands)
         elif (sub := _sub_jaxpr(eqn)) is not None:
             outs = _interpret(graph, sub[0], sub[1], operands)
+        elif name == "optimization_barrier":
+            # Materialise what the program asks to be stored (XLA's CPU compiler ignores barriers).
+            outs = [_from_list([graph.store(e) for e in x.reshape(-1)], x.shape) for x in operands]
         elif name == "cond" and all(_is_known(e) for e in operands[0].reshape(-1)):
             branch = eqn.params["branches"][int(operands[0][()])]
             outs = _interpret(graph, branch.jaxpr, branch.consts, operands[1:])
@@ -476,18 +494,21 @@ def _order(outputs):
     return order, users
 
 
-def _materialised(order, users, copy_limit):
+def _materialised(order, users, copy_limit, one):
     """The ids of the nodes to store once (see the module docstring, step 2)."""
     size, chosen = {}, set()
     for node in order:
         if node.kind != "op":
             size[id(node)] = 0
             continue
+        if node.primitive is jax.lax.div_p and node.args[1] is one:
+            size[id(node)] = 0      # already stored: an optimization_barrier's value
+            continue
         local = _WEIGHT.get(node.primitive.name, 1) + sum(size[id(a)] for a in node.args if isinstance(a, _Node))
         count = users.get(id(node), 0)
         if count >= 2 and node.primitive.name in _NOT_COPIED:
             local = 0
-        elif (count >= 2 and np.issubdtype(node.dtype, np.floating) and (count - 1) * local >= copy_limit):
+        elif count >= 2 and _is_floating(node.dtype) and (count - 1) * local >= copy_limit:
             chosen.add(id(node))
             local = 0
         size[id(node)] = local
@@ -511,14 +532,15 @@ def _assemble(elements: np.ndarray, aval, constants):
     parts = [_value(e, constants) for e in flat]
     if aval.shape == ():
         return parts[0]
-    return jnp.stack([jnp.asarray(p, dtype=aval.dtype) for p in parts]).reshape(aval.shape)
+    return jnp.stack([jnp.asarray(p, dtype=aval.dtype) if _is_known(e) else p
+                      for p, e in zip(parts, flat)]).reshape(aval.shape)
 
 
 def _emit(order, chosen, one, constants):
     for node in order:
         if node.kind == "op":
             value = node.primitive.bind(*(_value(a, constants) for a in node.args), **node.params)
-            node.value = value / one if id(node) in chosen else value
+            node.value = value / one.value if id(node) in chosen else value
         elif node.kind == "part":
             call = node.source
             if call.results is None:
@@ -576,11 +598,13 @@ def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Cal
     *example_args
         Arguments fixing the structure, shapes and dtypes of ``fn``'s inputs (their values are
         not used; ``jax.ShapeDtypeStruct`` leaves are fine).
-    copy_limit : int
+    copy_limit : float, optional
         Fusion control (module docstring, step 2): a value used ``u >= 2`` times is stored once
-        when copying it would repeat ``(u - 1) * size >= copy_limit`` operations. Small values
-        suit batches (every kernel works on a long vector), larger ones single runs (every
-        stored value costs a kernel launch). A huge value disables it.
+        when copying it would repeat ``(u - 1) * size >= copy_limit`` operations (an addition
+        weighs 1, a sine 8). Small values suit batches, where every kernel works on a long
+        vector (:data:`BATCH_COPY_LIMIT`); ``None`` (default) stores only what ``fn`` passes
+        through ``jax.lax.optimization_barrier``, which suits single runs, where every stored
+        value costs a kernel launch.
 
     Returns
     -------
@@ -599,8 +623,7 @@ def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Cal
     >>> [float(x) for x in out]
     [3.0, 7.0]
     """
-    import os
-    copy_limit = int(os.environ.get("RA_COPY_LIMIT", DEFAULT_COPY_LIMIT)) if copy_limit is None else copy_limit
+    copy_limit = math.inf if copy_limit is None else copy_limit
     closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*example_args)
     in_tree = jax.tree.structure(example_args)
     out_tree = jax.tree.structure(out_shape)
@@ -610,7 +633,8 @@ def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Cal
         flat, tree = jax.tree.flatten(args, is_leaf=is_scalar_array)
         if tree != in_tree:
             raise TypeError(f"scalarized function called with structure {tree}, traced with {in_tree}")
-        graph = _Graph()
+        one_node = _Node("input", jnp.result_type(one), value=one)
+        graph = _Graph(one_node)
         inputs = []
         for x, aval in zip(flat, in_avals):
             if tuple(x.shape) != tuple(aval.shape):
@@ -620,7 +644,7 @@ def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Cal
         outs = _interpret(graph, closed.jaxpr, closed.consts, inputs)
         roots = [e for array in outs for e in array.reshape(-1)]
         order, users = _order(roots)
-        _emit(order, _materialised(order, users, copy_limit), one, {})
+        _emit(order, _materialised(order, users, copy_limit, one_node), one_node, {})
         emitted = [_from_list([e.value if isinstance(e, _Node) else e for e in array.reshape(-1)], array.shape)
                    for array in outs]
         return jax.tree.unflatten(out_tree, emitted)

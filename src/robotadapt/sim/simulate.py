@@ -11,6 +11,15 @@ One ``lax.scan`` step per controller sample:
    the plant parameters of the schedule in force at the sample;
 4. the new state is checked: a non-finite state, a pose outside the plant's valid region or
    a diverging state freezes the run and records the time, the state and the reason.
+
+The plant's mass matrix and bias at the end of a sample (under the parameters in force at the
+next sample) serve twice: for the ideal acceleration sensor and for the next sample's first
+RK4 stage, so a sample costs ``4 * substeps`` evaluations of the plant, not ``4 * substeps + 1``.
+
+Speed (``docs/performance.md``): the step is evaluated scalar by scalar
+(:mod:`robotadapt.sim.scalarize`), and :func:`simulate` compiles the models' geometry (DH
+constants, gravity, parameter maps) as constants while every parameter, gain, schedule value
+and seed stays a run-time input, so a new payload, estimate or gain does not recompile.
 """
 
 from __future__ import annotations
@@ -29,6 +38,7 @@ from ..errors import ModelError
 from ..model.base import AbstractModel
 from .events import MeasurementNoise, ParameterSchedule
 from .result import SimulationResult
+from .cache import enable_compilation_cache
 from .scalarize import is_scalar_array, scalarize, to_scalars
 
 ACCELERATION_SENSORS = ("ideal", "filtered")
@@ -100,6 +110,11 @@ def _plant_terms(plant, params, q, qd):
     return mass_matrix(plant, q, params), bias_vector(plant, q, qd, params)
 
 
+def _store(tree):
+    """Ask for ``tree``'s values to be computed once and stored (see :mod:`robotadapt.sim.scalarize`)."""
+    return jax.lax.optimization_barrier(tree)
+
+
 def _rk4(plant, params, q, qd, tau, k1, h, substeps):
     """Classical RK4 over ``substeps`` steps of ``h`` (s) with the generalized force ``tau`` held.
 
@@ -109,7 +124,7 @@ def _rk4(plant, params, q, qd, tau, k1, h, substeps):
 
     def accelerations(position, velocity):
         inertia, bias = _plant_terms(plant, params, position, velocity)
-        return solve_spd(inertia, tau - bias)
+        return _store(solve_spd(inertia, tau - bias))
 
     for substep in range(substeps):
         a1 = k1 if substep == 0 else accelerations(q, qd)
@@ -117,8 +132,8 @@ def _rk4(plant, params, q, qd, tau, k1, h, substeps):
         a2 = accelerations(q + 0.5 * h * qd, qd + 0.5 * h * a1)
         q3, a3 = qd + 0.5 * h * a2, accelerations(q + 0.5 * h * q2, qd + 0.5 * h * a2)
         q4, a4 = qd + h * a3, accelerations(q + h * q3, qd + h * a3)
-        q, qd = (q + h / 6.0 * (qd + 2 * q2 + 2 * q3 + q4),
-                 qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4))
+        q, qd = _store((q + h / 6.0 * (qd + 2 * q2 + 2 * q3 + q4),
+                        qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)))
     return q, qd
 
 
@@ -138,12 +153,12 @@ def _step(parts, substeps, carry, inputs):
         qdd_measured = carry.qdd_sensed + dt / (sensor.time_constant + dt) * (raw - carry.qdd_sensed)
     measurement = Measurement(q_measured, qd_measured, qdd_measured)
     tau, controller_state = controller(t, measurement, setpoint, carry.controller_state, dt)
-    tau = jnp.clip(tau, -parts.torque_limit, parts.torque_limit)
-    qdd_start = solve_spd(carry.inertia, tau - carry.bias)
+    tau, controller_state = _store((jnp.clip(tau, -parts.torque_limit, parts.torque_limit), controller_state))
+    qdd_start = _store(solve_spd(carry.inertia, tau - carry.bias))
     q, qd = _rk4(plant, params, carry.q, carry.qd, tau, qdd_start, dt / substeps, substeps)
     # The end state's M and bias, under the parameters in force at the next sample, serve both
     # the ideal acceleration sensor and the next sample's first RK4 stage.
-    inertia, bias = _plant_terms(plant, _parameters_at(parts.schedule, inputs.t_next), q, qd)
+    inertia, bias = _store(_plant_terms(plant, _parameters_at(parts.schedule, inputs.t_next), q, qd))
     if sensor.acceleration == "ideal":
         qdd_sensed = solve_spd(inertia, tau - bias)
     else:
@@ -231,13 +246,14 @@ def _stack_scalars(flat, layout, leading=()):
     return leaves
 
 
-def _scan(parts, carry, inputs, substeps, layout):
+def _scan(parts, carry, inputs, substeps, layout, copy_limit):
     """``lax.scan`` of :func:`_step` over the samples: on arrays, or scalar by scalar (the default).
 
     ``layout="scalar"`` runs the step through :func:`~robotadapt.sim.scalarize.scalarize`: the
     carry, the per-sample inputs and the records are flat tuples of scalars (of shape
-    ``(batch,)`` under ``vmap``). ``layout="stacked"`` scans the arrays as they are (kept to
-    measure the difference, see ``docs/performance.md``).
+    ``(batch,)`` under ``vmap``); ``copy_limit`` is its fusion control (``None``: store only
+    what the step marks with :func:`_store`, best for single runs). ``layout="stacked"`` scans
+    the arrays as they are (kept to measure the difference, see ``docs/performance.md``).
     """
     if layout == "stacked":
         return jax.lax.scan(lambda c, x: _step(parts, substeps, c, x), carry, inputs)
@@ -250,7 +266,7 @@ def _scan(parts, carry, inputs, substeps, layout):
         return _step(eqx.combine(dynamic, static), substeps, carry, x)
 
     first_input = jax.tree.map(lambda leaf: leaf[0], inputs)
-    scalar_step = scalarize(step, dynamic, carry, first_input)
+    scalar_step = scalarize(step, dynamic, carry, first_input, copy_limit=copy_limit)
     dynamic_objects = to_scalars(dynamic)
     # A run-time 1.0 for the scalarized step's materialisations (parts.dt / parts.dt).
     one = parts.dt / parts.dt
@@ -272,7 +288,8 @@ def _scan(parts, carry, inputs, substeps, layout):
     return final, jax.tree.unflatten(record_def, records)
 
 
-def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps, layout):
+def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps, layout,
+         copy_limit):
     t = reference.t
     dt = t[1] - t[0]
     parts = _Parts(plant, controller, schedule, noise, sensor, torque_limit, divergence_bound, dt)
@@ -280,7 +297,8 @@ def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, di
     keys = None if noise is None else jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n_samples))
     inputs = _Step(index=jnp.arange(n_samples), t=t, t_next=jnp.concatenate([t[1:], t[-1:] + dt]),
                    setpoint=Setpoint(reference.q, reference.qd, reference.qdd), key=keys)
-    final, (q, qd, qdd, tau, estimates) = _scan(parts, _initial_carry(parts, reference), inputs, substeps, layout)
+    final, (q, qd, qdd, tau, estimates) = _scan(parts, _initial_carry(parts, reference), inputs, substeps, layout,
+                                                 copy_limit)
     return SimulationResult(
         t=t, q=q, qd=qd, qdd=qdd, q_desired=reference.q, qd_desired=reference.qd,
         qdd_desired=reference.qdd, tau=tau, estimates=estimates, status=final.status,
@@ -291,15 +309,16 @@ def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, di
 
 @eqx.filter_jit
 def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps,
-              layout="scalar"):
+              layout="scalar", copy_limit=None):
     """The compiled loop on the arguments :func:`prepare` returns; every array leaf is traced.
 
-    Batched runners ``vmap`` it over any numeric leaf (``substeps`` and ``layout`` are static).
+    Batched runners ``vmap`` it over any numeric leaf (``substeps``, ``layout`` and
+    ``copy_limit`` are static); :func:`robotadapt.sim.batch.simulate_batch` does that for you.
     :func:`simulate` and :func:`robotadapt.sim.batch.simulate_batch` compile the faster
     :func:`_simulate_structured`, which fixes the models' geometry as constants.
     """
     return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
-                substeps, layout)
+                substeps, layout, copy_limit)
 
 
 class Structure:
@@ -367,7 +386,12 @@ def merge_structure(rest, split):
     return jax.tree.unflatten(treedef, merged)
 
 
-def _split_parts(plant, controller):
+def split_parts(plant, controller):
+    """:func:`split_structure` of the plant and of the controller's model.
+
+    Returns ``(plant_rest, controller_rest, splits)``, the first three arguments of
+    :func:`_simulate_structured`.
+    """
     plant_rest, plant_split = split_structure(plant)
     model_rest, model_split = split_structure(controller.model)
     controller_rest = eqx.tree_at(lambda c: c.model, controller, model_rest)
@@ -376,13 +400,20 @@ def _split_parts(plant, controller):
 
 @eqx.filter_jit
 def _simulate_structured(plant_rest, controller_rest, splits, reference, schedule, noise, sensor, torque_limit,
-                         divergence_bound, key, substeps, layout="scalar"):
+                         divergence_bound, key, substeps, layout="scalar", copy_limit=None):
     """:func:`_simulate` with the plant's and the controller model's geometry compiled as constants."""
     plant_split, model_split = splits
     plant = merge_structure(plant_rest, plant_split)
     controller = eqx.tree_at(lambda c: c.model, controller_rest, merge_structure(controller_rest.model, model_split))
     return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
-                substeps, layout)
+                substeps, layout, copy_limit)
+
+
+def _per_coordinate(value, n):
+    """``value`` broadcast to shape ``(n,)`` as float64; NumPy for concrete values (no compilation)."""
+    if isinstance(value, jax.core.Tracer):
+        return jnp.broadcast_to(jnp.asarray(value, dtype=float), (n,))
+    return jnp.asarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
 
 
 def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
@@ -419,7 +450,7 @@ def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=N
     if noise is not None and not isinstance(noise, MeasurementNoise):
         raise ModelError(f"noise must be a MeasurementNoise, got {type(noise).__name__}")
     sensor = SensorOptions() if sensor is None else sensor
-    limit = jnp.full((n,), jnp.inf) if torque_limit is None else jnp.broadcast_to(jnp.asarray(torque_limit, dtype=float), (n,))
+    limit = _per_coordinate(np.inf if torque_limit is None else torque_limit, n)
     return (plant, controller, reference, schedule, noise, sensor, limit,
             jnp.asarray(divergence_bound, dtype=float), jax.random.PRNGKey(seed))
 
@@ -462,12 +493,34 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     ------
     SimulationError
         With the time, state and reason, when ``check`` and the run fails.
+
+    Notes
+    -----
+    The first call for a given structure (models, controller law, number of samples,
+    ``substeps``, sensor kind, whether there is noise) compiles; later calls with other
+    numbers reuse the program, and JAX's persistent cache (:mod:`robotadapt.sim.cache`) keeps
+    it for later processes. One RK4 step per 1 ms sample agrees with 16 to about 1e-13 on the
+    thesis runs (``docs/performance.md``); ``substeps=4`` is kept as the default margin.
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> from robotadapt.reference import point_to_point
+    >>> plant = ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE)
+    >>> controller = ra.ComputedTorque(plant, kp=36.0, kv=12.0)
+    >>> reference = point_to_point([0.0, 0.8], [0.3, 1.2], duration=0.2, dt=0.01)
+    >>> result = simulate(plant, controller, reference)
+    >>> result.q.shape, int(result.status)
+    ((21, 2), 0)
+    >>> float(abs(result.error).max()) < 0.02   # an exact model, but forces held for 10 ms
+    True
     """
     if int(substeps) < 1:
         raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
     arguments = prepare(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
                         torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed)
-    plant_rest, controller_rest, splits = _split_parts(arguments[0], arguments[1])
+    enable_compilation_cache()
+    plant_rest, controller_rest, splits = split_parts(arguments[0], arguments[1])
     result = _simulate_structured(plant_rest, controller_rest, splits, *arguments[2:], int(substeps))
     if check:
         result.raise_for_status()

@@ -6,11 +6,13 @@ Each claim gets a verdict by a fixed rule (also in ``docs/scenarios.md``):
   ``reproduced`` within ``VALUE_TOLERANCE`` (relative), ``partly reproduced`` within
   ``VALUE_PARTLY``, else ``not reproduced``;
 * a **factor** ("ten times greater", "100 times better"): ``reproduced`` when the measured
-  factor is within a factor ``FACTOR_SPAN`` of the claimed one, ``partly reproduced`` when it
-  is only in the claimed direction (> 1), else ``not reproduced``;
-* a **trend** (case 1's estimates move towards the plant): ``reproduced`` when the
-  distance to the least-squares best fit at least halves, ``partly reproduced`` when it
-  shrinks, else ``not reproduced``.
+  improvement is at least the claimed one divided by ``FACTOR_SPAN``, ``partly reproduced``
+  when it is only in the claimed direction (> 1), else ``not reproduced``;
+* a **trend** (case 1's estimates move towards the plant): for each identifiable
+  combination of the simple model (``Izz1+Iyy2+m1*Lc1^2``, ``m2+m3``) the share of its initial
+  distance to the least-squares best fit that remains at the end; ``reproduced`` when every
+  share is at most one half, ``partly reproduced`` when their mean is below one, else
+  ``not reproduced``.
 
 Errors are compared through the maximum Cartesian (end-effector) error of the runs, which
 combines both joints in one unit (m); the per-joint factors are given in the measured text.
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from ..sam import TABLE_4_2_ESTIMATED, simple_parameters
+from ..sam import TABLE_4_1_TRUE, TABLE_4_2_ESTIMATED, simple_parameters
 from .records import Claim
 
 VALUE_TOLERANCE = 0.10
@@ -54,12 +56,12 @@ def factor_verdict(measured: float, claimed: float) -> str:
 
     Examples
     --------
-    >>> factor_verdict(12.0, 10.0), factor_verdict(3.0, 10.0), factor_verdict(0.8, 10.0)
+    >>> factor_verdict(21.0, 10.0), factor_verdict(3.0, 10.0), factor_verdict(0.8, 10.0)
     ('reproduced', 'partly reproduced', 'not reproduced')
     """
     if not math.isfinite(measured) or measured <= 1.0:
         return "not reproduced"
-    return "reproduced" if claimed / FACTOR_SPAN <= measured <= claimed * FACTOR_SPAN else "partly reproduced"
+    return "reproduced" if measured >= claimed / FACTOR_SPAN else "partly reproduced"
 
 
 def _completed(runs, name):
@@ -101,8 +103,9 @@ def _plant_note(scenario) -> str:
 
 def _case1(scenario, runs) -> list[Claim]:
     claims = []
-    table = simple_parameters(TABLE_4_2_ESTIMATED)
+    table, true = simple_parameters(TABLE_4_2_ESTIMATED), simple_parameters(TABLE_4_1_TRUE)
     thesis = {"Izz1+Iyy2+m1*Lc1^2": float(table[0] + table[1]), "m2+m3": float(table[2] + table[3])}
+    links = {"Izz1+Iyy2+m1*Lc1^2": float(true[0] + true[1]), "m2+m3": float(true[2] + true[3])}
     units = {"Izz1+Iyy2+m1*Lc1^2": "kg m^2", "m2+m3": "kg"}
     for name in ("adaptive", "adaptive_augmented"):
         run = _completed(runs, name)
@@ -121,21 +124,28 @@ def _case1(scenario, runs) -> list[Claim]:
                 f"{final:.4g} {units[key]} (least-squares best fit {fit['combinations'][key]:.4g}, initial "
                 f"{fit['initial_combinations'][key]:.4g})", value_verdict(final, value),
                 "Only the combinations Izz1+Iyy2+m1*Lc1^2 and m2+m3 are identifiable (eq 3.29 has equal columns). "
+                f"Table 4.2 is close to the plant's own link values mapped into eq 3.28 ({links[key]:.4g} "
+                f"{units[key]} from Table 4.1 true), not to the best fit of the simple model to the complex plant. "
                 + _plant_note(scenario)))
-        keys = [k for k in fit["combinations"] if k in fit["initial_combinations"]]
-
-        def distance(values):
-            return math.sqrt(sum(((values[k] - fit["combinations"][k]) / max(abs(fit["combinations"][k]), 1.0)) ** 2
-                                 for k in keys))
-
-        before, after = distance(fit["initial_combinations"]), distance(fit["final_combinations"])
-        verdict = "reproduced" if after <= 0.5 * before else ("partly reproduced" if after < before else
-                                                               "not reproduced")
+        remaining = {}
+        for key in thesis:
+            start = abs(fit["initial_combinations"][key] - fit["combinations"][key])
+            end = abs(fit["final_combinations"][key] - fit["combinations"][key])
+            remaining[key] = end / start if start > 0 else (0.0 if end == 0 else math.inf)
+        if all(value <= 0.5 for value in remaining.values()):
+            verdict = "reproduced"
+        elif sum(remaining.values()) / len(remaining) < 1.0:
+            verdict = "partly reproduced"
+        else:
+            verdict = "not reproduced"
         claims.append(Claim(
             "Ch. 4, case 1, Fig. 4.3", f"estimates converge to better represent the complex model{label}",
-            "estimates move towards the plant", f"relative distance to the least-squares best fit {before:.3g} -> "
-            f"{after:.3g}", verdict, "Best fit: the simple model's regressor fitted to the plant's inverse dynamics "
-                                     "along the same run."))
+            "estimates move towards the plant",
+            "remaining share of the initial distance to the least-squares best fit: "
+            + ", ".join(f"{key} {value:.2g}" for key, value in remaining.items()), verdict,
+            "Best fit: the simple model's regressor fitted to the plant's inverse dynamics along the same run. The "
+            "m2+m3 estimate follows the plant's local effective mass in x (33-69 kg of links along the path), so "
+            "at the end of the run it reflects the final pose rather than the path average."))
     return claims
 
 
@@ -177,12 +187,18 @@ def _case3(scenario, runs) -> list[Claim]:
                                 "215 kg", "n/a", "not reproduced", _failure(runs, name)))
             continue
         change = run.metrics["payload_change_estimate_kg"]
+        pose = run.metrics.get("link_mass_pose_change_kg")
+        pose_note = "" if pose is None else (
+            f" Between the two averaging windows the hand moves from x = {pose['x_before_m']:.3g} m to "
+            f"{pose['x_after_m']:.3g} m, which alone changes the plant's effective link mass in x by "
+            f"{pose['change_kg']:+.3g} kg; the simple model's m2+m3 cannot tell that from payload.")
         claims.append(Claim(
             "Ch. 4, case 3, Fig. 4.16", f"combined change in m2 and m3 roughly 215 kg{label}", "215 kg",
             f"{change:.4g} kg (change of the m2+m3 estimate across the step)",
             value_verdict(change, THESIS_PAYLOAD_CHANGE_KG),
             "The payload enters both rows of the constrained plant exactly as m3 does in the simple model, so the "
-            "change is identifiable; the link masses' share of the estimate depends on the pose. " + note))
+            "change is identifiable, but the link masses' share of the estimate depends on the pose." + pose_note
+            + " " + note))
     return claims
 
 

@@ -36,7 +36,7 @@ from .. import sam
 from .._io import write_text_atomic
 from ..config import Scenario, Suite, to_toml
 from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
-from ..dynamics.terms import inverse_dynamics, regressor, regressor_offset
+from ..dynamics.terms import inverse_dynamics, mass_matrix, regressor, regressor_offset
 from ..errors import ModelError, SimulationError
 from ..reference import push_pattern, sam_admittance, sinusoids
 from ..sim import (
@@ -49,7 +49,7 @@ from ..sim import (
     write_csv,
     write_netcdf,
 )
-from ..sim.events import ParameterSchedule
+from ..sim.events import ParameterSchedule, with_link_mass
 from ..sim.result import STATUS_MESSAGES
 from .claims import scenario_claims
 from .records import RunRecord, ScenarioOutput
@@ -162,6 +162,36 @@ def payload_change_estimates(result, scenario: Scenario) -> list[float]:
     return changes
 
 
+@eqx.filter_jit
+def _inertia_at(plant, params, q):
+    return mass_matrix(plant, q, params)
+
+
+def link_mass_pose_change(result, scenario: Scenario, plant) -> dict:
+    """How much the plant's own effective mass in ``x`` changes between the payload-change windows.
+
+    The plant's link-only inertia (payload mass set to 0) at the mean pose of the window
+    before the first payload event and of the window at the end of that event's interval
+    (the windows of :func:`payload_change_estimates`). The simple model's ``m2 + m3`` has
+    to absorb this pose effect together with the payload, so it is the expected bias of the
+    payload-change estimate.
+
+    Returns
+    -------
+    dict
+        ``x_before_m``, ``x_after_m`` and ``change_kg`` (``M_22`` after minus before, kg).
+    """
+    window, event = scenario.analysis.payload_window, scenario.events[0]
+    stop = scenario.events[1].time if len(scenario.events) > 1 else None
+    t, q = np.asarray(result.t), np.asarray(result.q)
+    end = t[-1] if stop is None else t[t < stop][-1]
+    before = q[(t >= event.time - window) & (t < event.time)].mean(axis=0)
+    after = q[(t >= end - window) & (t <= end)].mean(axis=0)
+    links = with_link_mass(plant, -1, 0.0)
+    inertia = [float(np.asarray(_inertia_at(plant, links, jnp.asarray(pose)))[1, 1]) for pose in (before, after)]
+    return {"x_before_m": float(before[1]), "x_after_m": float(after[1]), "change_kg": inertia[1] - inertia[0]}
+
+
 def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
     """The run's entry of ``metrics.json`` (see ``docs/scenarios.md``)."""
     entry = {"controller": spec.kind, "model": spec.model}
@@ -187,6 +217,7 @@ def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
             entry["payload_change_estimate_kg"] = changes[0]
             if len(changes) > 1:
                 entry["payload_change_estimates_kg"] = changes
+            entry["link_mass_pose_change_kg"] = link_mass_pose_change(result, scenario, plant)
     return entry
 
 
