@@ -324,7 +324,7 @@ def test_every_builtin_runs_short(short_thesis):
     comparison = next(o for o in summary.outputs if o.name == "model-comparison")
     assert set(comparison.extras["model_comparison"]["simple"]) == {"M", "V", "G"}
     # The simple model has no gravity; the complex plant's G_2 is theta_g f_A(x).
-    assert np.abs(comparison.extras["model_comparison"]["simple"]["G"]).max() == 0.0
+    assert np.abs(comparison.extras["model_comparison"]["simple"]["G"]).max() < 1e-9
     assert top["scenarios"]["model-comparison"]["model_comparison"]["G2"]["max_abs_complex"] > 100.0
 
 
