@@ -67,14 +67,19 @@ def run(plant, controller, reference, *, schedule=None, noise=None, torque_limit
                     noise=standard_noise(plant, noise), torque_limit=torque_limit, **options)
 
 
+LOWERING_EVENTS = ("/jax/core/compile/jaxpr_to_mlir_module_duration", "/jax/core/compile/backend_compile_duration")
+"""What a jit cache miss costs: lowering to MLIR (also when the persistent cache then supplies the
+executable, so these count misses even with ``robotadapt.sim.cache`` on) and XLA compilation."""
+
+
 @contextlib.contextmanager
 def count_compilations():
-    """Collect the durations of XLA backend compilations made inside the block (a list)."""
+    """Collect ``(event, seconds)`` of every lowering or XLA compilation made inside the block (a list)."""
     compilations = []
 
     def listener(event, duration, **_):
-        if event == "/jax/core/compile/backend_compile_duration":
-            compilations.append(duration)
+        if event in LOWERING_EVENTS:
+            compilations.append((event, duration))
 
     jax.monitoring.register_event_duration_secs_listener(listener)
     try:

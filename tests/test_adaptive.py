@@ -84,19 +84,20 @@ def assert_lyapunov_behaviour(result, lyapunov, gamma, label):
     oracles.compare(f"{label}: rise of V above its running minimum (eq 3.17)", rise / V[0], 0.0, atol=1e-3)
     # V tends to what adaptation cannot remove (the null directions of eq 3.29's equal columns).
     floor = unidentifiable_part(P_TRUE - np.asarray(result.estimates)[0], gamma)
-    oracles.compare(f"{label}: final V vs its unidentifiable part", V[-1], floor, rtol=5e-3 * floor)
+    oracles.compare(f"{label}: final V vs its unidentifiable part", V[-1], floor, rtol=0, atol=5e-3 * floor)
     assert V[0] > 1.5 * V[-1], "adaptation must remove the identifiable part of V"
     # Integrated eq 3.17: V(t) + int_0^t X^T Q X = V(0), up to the sampled-data O(dt) error.
     dissipation = np.einsum("ki,ij,kj->k", X, lyapunov.Q, X)
     dissipated = np.concatenate([[0.0], np.cumsum(0.5 * (dissipation[1:] + dissipation[:-1])) * cl.DT])
-    oracles.compare(f"{label}: V + int X^T Q X vs V(0)", V + dissipated, np.full_like(V, V[0]), rtol=0.05 * V[0])
+    oracles.compare(f"{label}: V + int X^T Q X vs V(0)", V + dissipated, np.full_like(V, V[0]), rtol=0,
+                    atol=0.05 * V[0])
 
 
 def assert_identifiable_combinations_converge(result, rtol_inertia, rtol_mass):
     final = np.asarray(result.estimates)[-1000:].mean(axis=0)  # the last second, free of ripple
     for (a, b), rtol in zip(PAIRS, (rtol_inertia, rtol_mass)):
         truth = P_TRUE[a] + P_TRUE[b]
-        oracles.compare(f"estimate of P{a} + P{b}", final[a] + final[b], truth, rtol=rtol * truth)
+        oracles.compare(f"estimate of P{a} + P{b}", final[a] + final[b], truth, rtol=0, atol=rtol * truth)
     # Equal columns and equal gains move both members of a pair alike: their difference never changes.
     estimates = np.asarray(result.estimates)
     for a, b in PAIRS:
@@ -134,7 +135,7 @@ def test_payload_step_is_identified(plant, reference, gamma):
                                      law, initial_estimate=P_TRUE)
     result = cl.run(plant, controller, reference, schedule=payload_schedule(plant, [(1.0, 225.0)]))
     change = ra.sim.parameter_change(result, {"m2": 1.0, "m3": 1.0}, 1.0)
-    oracles.compare("payload step: Delta(m2 + m3) estimate vs 215 kg", change, 215.0, rtol=0.02 * 215.0)
+    oracles.compare("payload step: Delta(m2 + m3) estimate vs 215 kg", change, 215.0, rtol=0, atol=0.02 * 215.0)
     # The payload is a point mass at the hand: it leaves P0 + P1 alone (up to the O(dt) bias, larger with the load).
     inertia = np.asarray(result.estimates)[-1000:, :2].sum(axis=1).mean()
     assert abs(inertia - (P_TRUE[0] + P_TRUE[1])) < 0.05 * (P_TRUE[0] + P_TRUE[1])
@@ -329,26 +330,32 @@ def test_augmented_model_removes_a_bias_the_plain_model_cannot():
     """The lift robot under gravity, controllers without gravity: a constant force on d2 of (m2 + m3) g = 981 N.
 
     The plain model is the augmented one with its bias coefficient held at 0 (gain 0), so both
-    runs share one compiled loop.
+    runs share one compiled loop. Its mass estimate tries to explain the constant force with the
+    d2'' column and drifts (without bounds, until the loop diverges), so both laws have bounds.
     """
     plant = cl.lift_chain()
     inertia, mass, bias = cl.lift_closed_form()
     reference = ra.reference.sinusoids([[0.8, 0.3], [0.3, 0.1]], [[0.3, 0.4], [0.7, 0.9]], offset=[0.0, 0.5],
                                        duration=cl.DURATION, dt=cl.DT)
     model = AugmentedModel(cl.lift_parameter_model(0.6 * inertia, 0.6 * mass), [constant_force(1, "lift_bias")], [0.0])
-    gains = np.array([2e3, 2e3, 2e5])
+
+    def u(q, qd, qdd):  # M_o^-1 Y (eq 3.26)
+        return jnp.linalg.solve(ra.mass_matrix(model, q), ra.regressor(model, q, qd, qdd))
+
+    samples = np.asarray(jax.jit(jax.vmap(u))(reference.q, reference.qd, reference.qdd))
+    gains = np.asarray(adaptation_gains(samples, cl.DT, cl.KP, cl.KV, [cl.PSI] * 2, time_constant=1.0).gamma)
     errors, estimates = {}, {}
     for label, gamma in (("plain", gains * [1, 1, 0]), ("augmented", gains)):
-        result = cl.run(plant, SpongOrtegaAdaptive(model, cl.KP, cl.KV, cl.PSI, AdaptationLaw(gamma)), reference)
+        law = AdaptationLaw(gamma, lower=[10.0, 30.0, -5e3], upper=[200.0, 150.0, 5e3])
+        result = cl.run(plant, SpongOrtegaAdaptive(model, cl.KP, cl.KV, cl.PSI, law), reference, divergence_bound=100.0)
         errors[label] = np.abs(np.asarray(result.error)[-1000:, 1]).max()
         estimates[label] = np.asarray(result.estimates)[-1000:].mean(axis=0)
     assert errors["plain"] > 0.05, errors
     assert errors["augmented"] < 0.02 * errors["plain"], errors
-    oracles.compare("augmented model: adapted bias vs (m2 + m3) g", estimates["augmented"][2], bias, rtol=0.01 * bias)
-    oracles.compare("augmented model: adapted lifted mass vs m2 + m3", estimates["augmented"][1], mass,
-                    rtol=0.02 * mass)
-    oracles.compare("augmented model: adapted base inertia vs closed form", estimates["augmented"][0], inertia,
-                    rtol=0.02 * inertia)
+    for index, (name, truth, tolerance) in enumerate((("base inertia", inertia, 0.02), ("lifted mass", mass, 0.02),
+                                                       ("bias (m2 + m3) g", bias, 0.01))):
+        oracles.compare(f"augmented model: adapted {name} vs closed form", estimates["augmented"][index], truth,
+                        rtol=0, atol=tolerance * truth)
 
 
 # ---------------------------------------------------------------------------------------------

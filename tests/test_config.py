@@ -142,6 +142,16 @@ def test_defaults_are_filled_in():
     assert scenario.reference.pushes[0] == config.Push(0.5, 2.5, (20.0, -30.0))
 
 
+def test_inline_parameters_without_a_set_must_be_complete(tmp_path):
+    data = _minimal()
+    del data["plant"]["parameter_set"]
+    data["plant"]["parameters"] = dict(sam.TABLE_4_1_TRUE, m3=20.0)
+    assert config.parse(data).plant.parameters["m3"] == 20.0
+    data["plant"]["parameters"] = {"m1": 80.0}
+    with pytest.raises(ConfigError, match=r"plant\.parameters: missing SAM parameter\(s\) \['m2'"):
+        config.load(_write(tmp_path, data))
+
+
 def test_gamma_and_bounds_by_parameter_name():
     data = _minimal()
     adaptation = data["controllers"][1]["adaptation"]

@@ -74,9 +74,9 @@ def test_computed_torque_exact_model_matches_zoh_oracle(exact_run):
     oracles.compare("CT exact model: plant acceleration vs commanded (eq 3.2)", result.qdd, commanded, rtol=1e-12)
     errors, rates = cl.zoh_double_integrator_errors(reference, cl.KP, cl.KV, reference.q[0], reference.qd[0])
     initial = np.max(np.abs(errors))
-    oracles.compare("CT exact model vs ZOH double integrator (E)", result.error, errors, rtol=3e-3 * initial)
+    oracles.compare("CT exact model vs ZOH double integrator (E)", result.error, errors, rtol=0, atol=3e-3 * initial)
     oracles.compare("CT exact model vs ZOH double integrator (Ed)", result.velocity_error, rates,
-                    rtol=3e-3 * np.max(np.abs(rates)))
+                    rtol=0, atol=3e-3 * np.max(np.abs(rates)))
 
 
 def test_computed_torque_exact_model_follows_error_equation(exact_run):
@@ -87,7 +87,8 @@ def test_computed_torque_exact_model_follows_error_equation(exact_run):
     expected = cl.error_ode_solution(cl.KP, cl.KV, error[1], rate[1], t[1:] - t[1])
     # Zero-order hold delays the feedback by about dt/2: a relative error of order wn dt = 0.006.
     wn_dt = np.sqrt(cl.KP[0]) * cl.DT
-    oracles.compare("CT exact model vs expm of eq 3.7", error[1:], expected, rtol=wn_dt * np.max(np.abs(error)))
+    oracles.compare("CT exact model vs expm of eq 3.7", error[1:], expected, rtol=0,
+                    atol=wn_dt * np.max(np.abs(error)))
 
 
 def test_computed_torque_mismatched_model_obeys_eq_3_6(plant, path):

@@ -319,9 +319,8 @@ def test_other_numbers_do_not_recompile(plant, path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="simulate.prepare: the default torque limit jnp.full((n,), jnp.inf) is weakly typed, "
-                          "an explicit one is not, so the two compile separately", strict=False)
 def test_default_torque_limit_does_not_recompile(plant, path):
+    """No limit and a given limit share a compile (a weakly typed default once split them)."""
     simulate(plant, mismatched_controller(), path, torque_limit=1e9)
     with cl.count_compilations() as compilations:
         simulate(plant, mismatched_controller(), path)

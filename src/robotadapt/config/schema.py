@@ -80,7 +80,10 @@ def _floats(values) -> list:
 
 
 def _parameters(reader: Reader, default_set: str | None):
-    """``parameter_set`` (a named set) and ``parameters`` (overrides, or a complete inline set)."""
+    """``parameter_set`` (a named set) and ``parameters`` (overrides of it, or without it a complete set).
+
+    ``default_set`` applies when neither key is given.
+    """
     name = reader.string("parameter_set", tuple(PARAMETER_SETS), default=default_set)
     inline = reader.table("parameters")
     values = dict(PARAMETER_SETS[name]) if name is not None else {}
@@ -143,7 +146,7 @@ class PlantSpec:
 
 def _plant(reader: Reader) -> PlantSpec:
     model = reader.string("model", PLANT_MODELS, default="sam-complex")
-    parameter_set, parameters = _parameters(reader, "table-4.1-true")
+    parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.1-true")
     spec = PlantSpec(
         model=model, parameter_set=parameter_set, parameters=parameters,
         R=reader.number("R", sam.R_DEFAULT, positive=True, unit="m"),
@@ -683,7 +686,7 @@ class ComparisonSpec:
 
 def _comparison(reader: Reader) -> ComparisonSpec:
     model = reader.string("model", ("sam-simple",), default="sam-simple")
-    parameter_set, parameters = _parameters(reader, "table-4.1-true")
+    parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.1-true")
     spec = ComparisonSpec(model=model, parameter_set=parameter_set, parameters=parameters,
                           points=reader.integer("points", 600, minimum=2))
     reader.finish()
