@@ -14,7 +14,7 @@ import sys
 
 from .errors import RobotadaptError
 
-SUBCOMMANDS = ("run", "list", "show", "derive")
+SUBCOMMANDS = ("run", "list", "show", "derive", "sweep")
 """Modules of :mod:`robotadapt.commands`, in the order ``--help`` lists them."""
 
 

@@ -1,0 +1,234 @@
+"""Many closed-loop runs that differ only in numbers, as one vectorised program.
+
+A payload sweep, a grid of gains or adaptation gains, true or estimated parameters, noise
+seeds: runs whose models, laws and options have the same *structure* and differ only in array
+values. :func:`simulate_batch` validates every run like :func:`~robotadapt.sim.simulate`,
+stacks their numbers and ``vmap``-s the compiled loop over them, scalar by scalar (every
+scalar of the loop becomes one ``(batch,)`` vector), so the batch costs one compilation and
+runs far faster than a loop of :func:`~robotadapt.sim.simulate` calls. Its results equal the
+loop's (``tests/test_batch.py``).
+
+The runs share the reference trajectory, the sensor options and ``substeps``; everything else
+(plant, controller, schedule, noise, torque limit, divergence bound, seed) is per run.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..errors import ModelError
+from .cache import enable_compilation_cache
+from .scalarize import BATCH_COPY_LIMIT
+
+# ``robotadapt.sim.simulate`` is shadowed by the function of that name in the package namespace.
+_sim = importlib.import_module("robotadapt.sim.simulate")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a batch: what differs from run to run.
+
+    Attributes
+    ----------
+    plant : AbstractModel
+    controller : AbstractController
+    schedule : ParameterSchedule, optional
+    noise : MeasurementNoise, optional
+    torque_limit : array_like, optional
+        Actuator limits (N m or N), shape ``(n,)`` or scalar.
+    divergence_bound : float
+    seed : int
+        Seed of the measurement noise.
+    """
+
+    plant: Any
+    controller: Any
+    schedule: Any = None
+    noise: Any = None
+    torque_limit: Any = None
+    divergence_bound: float = 1e6
+    seed: int = 0
+
+
+def _static_key(value):
+    """A hashable key of a static (non-array) leaf; functions compare by code and captured values."""
+    if callable(value) and hasattr(value, "__code__"):
+        cells = tuple(_static_key(cell.cell_contents) for cell in (value.__closure__ or ()))
+        return ("function", value.__code__, cells, _static_key(value.__defaults__))
+    if isinstance(value, (tuple, list)):
+        return (type(value).__name__,) + tuple(_static_key(v) for v in value)
+    try:
+        hash(value)
+        return value
+    except TypeError:
+        return ("id", id(value))
+
+
+class _Static:
+    """The static part of a batch, hashed by :func:`_static_key` so equal code means one program."""
+
+    def __init__(self, tree):
+        self.tree = tree
+        self._key = (jax.tree.structure(tree), _static_key(jax.tree.leaves(tree)))
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Static) and self._key == other._key
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """A validated run split into its traced numbers and its compile-time structure."""
+
+    dynamic: Any           # array leaves of (plant_rest, controller_rest, schedule, noise, limit, bound, key)
+    static: Any            # everything else of that tuple
+    splits: Any            # the plant's and the controller model's Structure
+    key: Any               # grouping key: runs with equal keys batch together
+
+
+_SPLITS: dict = {}
+
+
+def _split(plant, controller):
+    """:func:`split_parts`, remembered per (plant, controller) object pair (sweeps reuse their models)."""
+    key = (id(plant), id(controller))
+    hit = _SPLITS.get(key)
+    if hit is None or hit[0] is not plant or hit[1] is not controller:
+        if len(_SPLITS) > 1024:
+            _SPLITS.clear()
+        hit = _SPLITS[key] = (plant, controller, _sim.split_parts(plant, controller))
+    return hit[2]
+
+
+def _prepare(run: Run, reference, sensor) -> _Prepared:
+    arguments = _sim.prepare(run.plant, run.controller, reference, schedule=run.schedule, noise=run.noise,
+                             sensor=sensor, torque_limit=run.torque_limit, divergence_bound=run.divergence_bound,
+                             seed=run.seed)
+    plant_rest, controller_rest, splits = _split(arguments[0], arguments[1])
+    per_run = (plant_rest, controller_rest, arguments[3], arguments[4], arguments[6], arguments[7], arguments[8])
+    dynamic, static = eqx.partition(per_run, eqx.is_array)
+    leaves = jax.tree.leaves(dynamic)
+    static = _Static(static)
+    key = (jax.tree.structure(dynamic), tuple((leaf.shape, str(leaf.dtype)) for leaf in leaves), static, splits)
+    return _Prepared(dynamic, static, splits, key)
+
+
+def structure_key(run: Run, reference, sensor=None):
+    """The key under which runs batch together: equal keys mean one compiled program.
+
+    Runs differ in key when their models, laws or options differ in structure (joint kinds,
+    number of parameters or events, noise or none, a static option) or in geometry (DH
+    constants, gravity, a parameter map).
+    """
+    return _prepare(run, reference, sensor).key
+
+
+@eqx.filter_jit
+def _batched(dynamic, static, splits, reference, sensor, substeps, summary, copy_limit, layout):
+    def one(dynamic_run):
+        plant_rest, controller_rest, schedule, noise, limit, bound, key = eqx.combine(dynamic_run, static.tree)
+        plant_split, model_split = splits
+        plant = _sim.merge_structure(plant_rest, plant_split)
+        controller = eqx.tree_at(lambda c: c.model, controller_rest,
+                                 _sim.merge_structure(controller_rest.model, model_split))
+        result = _sim._run(plant, controller, reference, schedule, noise, sensor, limit, bound, key, substeps,
+                           layout, copy_limit)
+        return result if summary is None else summary(result, plant, schedule)
+
+    return jax.vmap(one)(dynamic)
+
+
+def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int = 4,
+                   summary: Callable | None = None, batch_size: int | None = None, check: bool = False,
+                   layout: str = "scalar"):
+    """Simulate runs that differ only in numbers as one vectorised program.
+
+    Parameters
+    ----------
+    runs : sequence of Run
+        At least one; all must have the same :func:`structure_key`.
+    reference : Trajectory
+        The desired trajectory every run tracks.
+    sensor : SensorOptions, optional
+    substeps : int
+        RK4 sub-steps per sample period.
+    summary : callable, optional
+        ``summary(result, plant, schedule) -> pytree of scalars``, evaluated inside the compiled
+        program for each run (e.g. :class:`robotadapt.sweep.metrics.RunSummary`); then only those
+        numbers are returned, not the time series. Must be hashable and stable (a
+        module-level function or a frozen dataclass), since it is part of the compiled
+        program's identity.
+    batch_size : int, optional
+        Pad the batch (by repeating the first run) to this many runs, so batches of
+        different lengths share one compiled program; the padding is dropped from the result.
+    check : bool
+        Raise :class:`~robotadapt.errors.SimulationError` for the first failed run.
+    layout : {"scalar", "stacked"}
+        The loop's layout (``docs/performance.md``); ``"stacked"`` only for comparisons.
+
+    Returns
+    -------
+    SimulationResult or pytree
+        NumPy arrays with a leading batch axis of ``len(runs)``: the results (``result.q[i]``
+        is run ``i``'s; ``t`` and the desired signals, shared by all runs, have none), or the
+        summaries.
+
+    Raises
+    ------
+    ModelError
+        For an invalid run (as :func:`~robotadapt.sim.simulate` would raise) or runs whose
+        structures differ (the message names the first that differs from run 0).
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp, robotadapt as ra
+    >>> from robotadapt.reference import point_to_point
+    >>> plant = ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE)
+    >>> model = ra.sam.simple_parameter_model()
+    >>> reference = point_to_point([0.0, 0.8], [0.3, 1.2], duration=0.1, dt=0.01)
+    >>> runs = [Run(plant, ra.ComputedTorque(model, kp, 2 * kp ** 0.5)) for kp in (16.0, 36.0, 64.0)]
+    >>> simulate_batch(runs, reference).q.shape
+    (3, 11, 2)
+    """
+    runs = list(runs)
+    if not runs:
+        raise ModelError("simulate_batch needs at least one run, got none")
+    if int(substeps) < 1:
+        raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
+    if batch_size is not None and int(batch_size) < len(runs):
+        raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
+    sensor = _sim.SensorOptions() if sensor is None else sensor
+    prepared = [_prepare(run, reference, sensor) for run in runs]
+    first = prepared[0]
+    for index, item in enumerate(prepared[1:], start=1):
+        if item.key != first.key:
+            raise ModelError(
+                f"run {index} differs in structure from run 0 (models, law, options or geometry), so they cannot "
+                f"share one compiled program; group runs by robotadapt.sim.batch.structure_key and batch each group"
+            )
+    count = len(prepared)
+    padded = prepared + [first] * ((batch_size or count) - count)
+    # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
+    stacked = jax.tree.map(lambda *leaves: jnp.asarray(np.stack([np.asarray(leaf) for leaf in leaves])),
+                           *[item.dynamic for item in padded])
+    enable_compilation_cache()
+    out = _batched(stacked, first.static, first.splits, reference, sensor, int(substeps), summary,
+                   BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
+    out = jax.tree.map(lambda leaf: np.asarray(leaf)[:count] if eqx.is_array(leaf) else leaf, out)
+    if summary is None:
+        # Shared, unbatched fields come back batched from vmap; keep them as the loop gives them.
+        out = eqx.tree_at(lambda r: (r.t, r.q_desired, r.qd_desired, r.qdd_desired), out,
+                          tuple(np.asarray(x) for x in (reference.t, reference.q, reference.qd, reference.qdd)))
+        if check:
+            out.raise_for_status()
+    return out

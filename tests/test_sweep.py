@@ -1,0 +1,272 @@
+"""Sweeps: the sweep file, the metrics against ``robotadapt run``'s, files, resume, bad values, Dask.
+
+Oracles: :func:`robotadapt.study.runner.run_metrics` on the same run (the sweep's in-program
+metrics must equal it), :func:`robotadapt.config.load` with the same overrides (a row's inputs),
+the local sweep's table (a Dask sweep, with or without a killed worker, must give the same rows,
+each exactly once).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import textwrap
+import threading
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import oracles
+from robotadapt import cli
+from robotadapt.config import load
+from robotadapt.errors import ConfigError
+from robotadapt.sim import simulate
+from robotadapt.study import runner
+from robotadapt.sweep import load_sweep, parse_sweep, plan_sweep, run_chunk, run_sweep
+from robotadapt.sweep.engine import pending_chunks
+
+BASE = """
+[scenario]
+name = "sweep-test"
+description = "A short sinusoid run for the sweep tests."
+
+[plant]
+model = "sam-complex"
+parameter_set = "table-4.1-true"
+
+[reference]
+kind = "sinusoids"
+amplitude = [[0.3, 0.2]]
+frequency = [[0.9, 1.3]]
+phase = [[0.0, 0.0]]
+offset = [0.0, 1.2]
+
+[simulation]
+duration = 0.2
+dt = 0.001
+substeps = 1
+
+[[events]]
+kind = "payload"
+time = 0.1
+mass = 150.0
+
+[analysis]
+payload_window = 0.05
+
+[[controllers]]
+name = "computed_torque"
+kind = "computed_torque"
+model = "sam-simple"
+parameter_set = "table-4.2-estimated"
+[controllers.gains]
+damping_ratio = 0.707
+settling_time = 1.0
+
+[[controllers]]
+name = "adaptive"
+kind = "spong_ortega"
+model = "sam-simple"
+parameter_set = "table-4.2-estimated"
+[controllers.gains]
+damping_ratio = 0.707
+settling_time = 1.0
+[controllers.adaptation]
+gamma = [2.0e6, 2.0e6, 1.0e5, 1.0e5]
+psi = [6.8, 6.8]
+lower = [0.0, 0.0, 0.0, 0.0]
+upper = [1000.0, 1000.0, 145.0, 145.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def base_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sweep") / "base.toml"
+    path.write_text(BASE)
+    return path
+
+
+def sweep_file(directory, axes: str, head: str = "") -> str:
+    path = directory / "sweep.toml"
+    path.write_text(f'[sweep]\nbase = "base.toml"\n{textwrap.dedent(head)}\n[axes]\n{textwrap.dedent(axes)}')
+    return str(path)
+
+
+AXES = """
+"events[0].mass" = { grid = [10.0, 225.0, 3] }
+"controllers[1].adaptation.gamma[2]" = { list = [1e4, 1e5] }
+"""
+
+
+# ---------------------------------------------------------------------------------------------
+# the sweep file
+
+
+def test_points_grid_list_and_random(base_file):
+    data = {"sweep": {"base": str(base_file), "samples": 2, "seed": 5},
+            "axes": {"a": {"grid": [1.0, 3.0, 3]}, "b": [10, 20], "c": {"random": "uniform", "low": 0.0, "high": 1.0},
+                     "d": {"random": "integers", "low": 0, "high": 100},
+                     "e": {"grid": [1e-2, 1e2, 5], "scale": "log"}}}
+    spec = parse_sweep(data, "mem.toml")
+    points = spec.points()
+    assert len(points) == 3 * 2 * 5 * 2
+    assert [p["a"] for p in points[:8:2]] == [1.0, 1.0, 1.0, 1.0] and points[0]["b"] == 10
+    assert sorted({p["e"] for p in points}) == pytest.approx([1e-2, 1e-1, 1.0, 1e1, 1e2])
+    rng = np.random.default_rng(5)
+    np.testing.assert_array_equal([p["c"] for p in points], rng.uniform(0.0, 1.0, len(points)))
+    np.testing.assert_array_equal([p["d"] for p in points], rng.integers(0, 100, len(points)))
+    assert points == parse_sweep(data, "mem.toml").points(), "a sweep expands the same way every time"
+    assert all(isinstance(p["d"], int) for p in points)
+
+
+@pytest.mark.parametrize("axes, message", [
+    ({"a": {"grid": [1.0, 2.0]}}, r"a grid is \{ grid = \[start, stop, count\]"),
+    ({"a": {"grid": [1.0, 2.0, 0]}}, r"count must be a positive integer, got 0"),
+    ({"a": {"grid": [-1.0, 2.0, 3], "scale": "log"}}, r"a log grid needs positive start and stop"),
+    ({"a": {"random": "cauchy"}}, r"random must be one of"),
+    ({"a": {"random": "uniform", "low": 2.0, "high": 1.0}}, r"needs low < high, got low = 2.0, high = 1.0"),
+    ({"a": {"random": "normal", "mean": 0.0}}, r"missing \['std'\]"),
+    ({"a": {"list": []}}, r"at least one value"),
+    ({"a": {"grid": [1.0, 2.0, 3], "list": [1]}}, r"exactly one of grid, list or random"),
+])
+def test_sweep_file_errors_name_the_key(base_file, axes, message):
+    with pytest.raises(ConfigError, match=message):
+        parse_sweep({"sweep": {"base": str(base_file)}, "axes": axes}, "bad.toml")
+
+
+def test_sweep_head_errors(base_file, tmp_path):
+    with pytest.raises(ConfigError, match=r"neither a built-in scenario .* nor a file"):
+        parse_sweep({"sweep": {"base": "no-such-scenario"}}, "bad.toml", base_dir=tmp_path)
+    with pytest.raises(ConfigError, match=r"sweep.chunk_size: expected an integer >= 1, got 0"):
+        parse_sweep({"sweep": {"base": str(base_file), "chunk_size": 0}}, "bad.toml")
+    with pytest.raises(ConfigError, match=r"repeats identical runs"):
+        parse_sweep({"sweep": {"base": str(base_file), "samples": 3}}, "bad.toml")
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['chunks'\]"):
+        parse_sweep({"sweep": {"base": str(base_file), "chunks": 3}}, "bad.toml")
+    with pytest.raises(ConfigError, match=r"\['nope'\] are not controllers of"):
+        plan_sweep(parse_sweep({"sweep": {"base": str(base_file), "controllers": ["nope"]}}, "bad.toml"))
+
+
+# ---------------------------------------------------------------------------------------------
+# the in-program metrics against robotadapt run's
+
+
+@pytest.mark.slow
+def test_chunk_metrics_equal_run_metrics(base_file):
+    spec = load_sweep(sweep_file(base_file.parent, AXES, "chunk_size = 4"))
+    plan = plan_sweep(spec)
+    output = run_chunk(plan, 1)          # runs 4..7: two computed-torque runs, two adaptive ones
+    table = pd.DataFrame(output.rows)
+    assert list(table["run"]) == [4, 5, 6, 7] and set(table["controller"]) == {"computed_torque", "adaptive"}
+    for _, row in table.iterrows():
+        overrides = plan.overrides(int(row["run"]))
+        scenario = load(str(base_file), overrides)
+        assert row["events[0].mass"] == scenario.events[0].mass
+        spec_ = next(c for c in scenario.controllers if c.name == row["controller"])
+        plant = runner.build_plant(scenario)
+        result = simulate(plant, runner.build_controller(scenario, spec_), runner.build_reference(scenario),
+                          schedule=runner.build_schedule(scenario, plant), substeps=1, check=False)
+        expected = runner.run_metrics(scenario, spec_, plant, result)
+        assert row["status"] == expected["status"] == "completed"
+        got, want = [], []
+        for name in ("theta1", "x"):
+            got += [row[f"max_abs_error_{name}"], row[f"rms_error_{name}"], row[f"max_abs_error_after_last_event_{name}"]]
+            want += [expected["max_abs_error"][name], expected["rms_error"][name],
+                     expected["max_abs_error_after_last_event"][name]]
+        got.append(row["max_cartesian_error_m"])
+        want.append(expected["max_cartesian_error_m"])
+        if spec_.adaptation is not None:
+            for name, value in expected["final_parameters"].items():
+                got += [row[f"final_{name}"], row[f"initial_{name}"]]
+                want += [value, expected["initial_parameters"][name]]
+            got.append(row["payload_change_estimate_kg"])
+            want.append(expected["payload_change_estimate_kg"])
+        oracles.compare("sweep metrics vs runner.run_metrics", got, want, rtol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# files, resume, bad values
+
+
+def test_local_sweep_writes_every_row_once_and_resumes(base_file, tmp_path):
+    path = sweep_file(base_file.parent, AXES, 'chunk_size = 4\ncontrollers = ["computed_torque", "adaptive"]')
+    out = tmp_path / "out"
+    status = cli.main(["sweep", path, "--out", str(out), "--no-progress", "--quiet"])
+    assert status == 0
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert list(table["run"]) == list(range(12)) and (table["status"] == "completed").all()
+    pd.testing.assert_frame_equal(pd.read_csv(out / "sweep.csv"), table, check_dtype=False)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["runs"] == 12 and manifest["chunks"] == 3
+    # Lose one part file: resuming runs only that chunk and gives the same table.
+    (out / "chunks" / "chunk-00001.parquet").unlink()
+    spec = load_sweep(path)
+    assert pending_chunks(out, plan_sweep(spec)) == [1]
+    summary = run_sweep(spec, out)
+    assert (summary.chunks_run, summary.chunks_skipped) == (1, 2)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "sweep.parquet"), table)
+    # Another sweep may not write into this directory.
+    other = sweep_file(base_file.parent, AXES.replace("3]", "4]"), "chunk_size = 4")
+    with pytest.raises(ConfigError, match=r"holds another sweep"):
+        run_sweep(load_sweep(other), out)
+
+
+def test_bad_values_are_reported_and_the_rest_completes(base_file, tmp_path, capsys):
+    axes = '"events[0].mass" = { list = [50.0, -5.0, 120.0] }\n'
+    path = sweep_file(base_file.parent, axes, 'chunk_size = 3\ncontrollers = ["computed_torque"]')
+    status = cli.main(["sweep", path, "--out", str(tmp_path / "out"), "--no-progress"])
+    assert status == 1
+    table = pd.read_parquet(tmp_path / "out" / "sweep.parquet")
+    assert list(table["status"]) == ["completed", "invalid", "completed"]
+    assert "events[0].mass" in table["reason"][1] and "-5" in table["reason"][1]
+    assert "run 1 (computed_torque, point 1): invalid" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# Dask
+
+
+DASK_AXES = '"events[0].mass" = { grid = [10.0, 225.0, 8] }\n'
+DASK_HEAD = 'chunk_size = 2\ncontrollers = ["computed_torque"]'
+
+
+@pytest.fixture(scope="module")
+def local_table(base_file, tmp_path_factory):
+    spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
+    return run_sweep(spec, tmp_path_factory.mktemp("local")).table
+
+
+@pytest.fixture
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        yield client
+
+
+@pytest.mark.slow
+def test_dask_cluster_gives_the_local_table(base_file, tmp_path, local_table, cluster):
+    spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
+    table = run_sweep(spec, tmp_path / "out", client=cluster).table
+    pd.testing.assert_frame_equal(table, local_table)
+
+
+@pytest.mark.slow
+def test_killed_worker_loses_and_duplicates_no_row(base_file, tmp_path, local_table, cluster):
+    spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
+    killed = threading.Event()
+
+    def kill_one_worker(done, total):
+        if done >= 1 and not killed.is_set():
+            killed.set()
+            pids = cluster.run(os.getpid)
+            os.kill(next(iter(pids.values())), signal.SIGKILL)
+
+    summary = run_sweep(spec, tmp_path / "out", client=cluster, progress=kill_one_worker)
+    assert killed.is_set()
+    table = summary.table
+    assert sorted(table["run"]) == list(range(8)), "every run exactly once"
+    assert len(list((tmp_path / "out" / "chunks").glob("chunk-*.parquet"))) == 4
+    pd.testing.assert_frame_equal(table, local_table)
