@@ -4,7 +4,7 @@ PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
-EXTRAS ?= test,report,oracle
+EXTRAS ?= test,report,oracle,sweep,bench
 
 .PHONY: run test test-all bench venv clean
 

@@ -15,8 +15,10 @@ import textwrap
 import threading
 
 import numpy as np
-import pandas as pd
 import pytest
+
+pd = pytest.importorskip("pandas")
+pytest.importorskip("pyarrow")
 
 import oracles
 from robotadapt import cli

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import jax
+import equinox as eqx
 import numpy as np
 
 from ..dynamics.kinematics import end_effector_position
@@ -46,10 +46,14 @@ def tracking_metrics(result, plant=None, *, start_time=None) -> dict:
     return metrics
 
 
+# Module level so that repeated calls with the same plant structure reuse one compilation.
+_end_effector_positions = eqx.filter_jit(end_effector_position)
+
+
 def cartesian_error(result, plant):
     """Distance (m) between the desired and actual end-effector positions at every sample, shape ``(N,)``."""
-    actual = jax.jit(lambda q: end_effector_position(plant, q))(result.q)
-    desired = jax.jit(lambda q: end_effector_position(plant, q))(result.q_desired)
+    actual = _end_effector_positions(plant, result.q)
+    desired = _end_effector_positions(plant, result.q_desired)
     return np.linalg.norm(np.asarray(actual) - np.asarray(desired), axis=-1)
 
 

@@ -650,3 +650,51 @@ def scalarize(fn: Callable, *example_args, copy_limit: int | None = None) -> Cal
         return jax.tree.unflatten(out_tree, emitted)
 
     return scalar_fn
+
+
+def _stacked(objects, shape):
+    """An array of ``shape`` (a ``jax.ShapeDtypeStruct``) from an object array of scalars."""
+    if objects.size == 0:
+        return jnp.zeros(shape.shape, shape.dtype)
+    return jnp.stack([jnp.asarray(x, dtype=shape.dtype) for x in objects.reshape(-1)]).reshape(shape.shape)
+
+
+def scalar_jit(fn: Callable, *, batched: bool = False, copy_limit: float | None = BATCH_COPY_LIMIT) -> Callable:
+    """``jax.jit`` of ``fn`` evaluated scalar by scalar (see the module docstring).
+
+    Parameters
+    ----------
+    fn : callable
+        A function of arrays (e.g. ``lambda q, qd, qdd: rnea(chain, q, qd, qdd)``) for one
+        state; arrays it closes over are compiled in as constants.
+    batched : bool
+        Map ``fn`` over a leading axis of every argument (``vmap``): each scalar of ``fn``
+        becomes one vector over the batch.
+    copy_limit : float, optional
+        Fusion control; the default suits batches and graphs with many outputs.
+
+    Returns
+    -------
+    callable
+        Same arguments and results as ``fn`` (with the leading batch axis if ``batched``).
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp, robotadapt as ra
+    >>> chain = ra.sam.complex_chain(ra.sam.TABLE_4_1_TRUE)
+    >>> fast = scalar_jit(lambda q: ra.mass_matrix(chain, q), batched=True)
+    >>> q = jnp.zeros((5, 3))
+    >>> bool(jnp.allclose(fast(q), ra.mass_matrix(chain, q)))
+    True
+    """
+    def single(one, *args):
+        shapes = jax.eval_shape(fn, *args)
+        out = scalarize(fn, *args, copy_limit=copy_limit)(one, *to_scalars(args))
+        return jax.tree.map(_stacked, out, shapes, is_leaf=is_scalar_array)
+
+    def mapped(one, *args):
+        return jax.vmap(lambda *arrays: single(one, *arrays))(*args)
+
+    compiled = jax.jit(mapped if batched else single)
+    one = np.ones((), dtype=float)    # a run-time argument: XLA must not fold the divisions by it
+    return lambda *args: compiled(one, *args)

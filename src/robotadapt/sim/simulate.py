@@ -36,9 +36,9 @@ from ..dynamics.linalg import solve_spd
 from ..dynamics.terms import bias_vector, mass_matrix
 from ..errors import ModelError
 from ..model.base import AbstractModel
+from .cache import enable_compilation_cache
 from .events import MeasurementNoise, ParameterSchedule
 from .result import SimulationResult
-from .cache import enable_compilation_cache
 from .scalarize import is_scalar_array, scalarize, to_scalars
 
 ACCELERATION_SENSORS = ("ideal", "filtered")
@@ -47,8 +47,10 @@ ACCELERATION_SENSORS = ("ideal", "filtered")
 class SensorOptions(eqx.Module):
     """How the controller's acceleration signal is obtained.
 
-    ``"ideal"``: the plant's true acceleration at the end of the previous interval (what an
-    accelerometer would give). ``"filtered"``: a first-order low-pass filter, time constant
+    ``"ideal"``: the plant's true acceleration at the sample instant, with the force held over
+    the previous interval and the plant parameters in force at the instant (what an
+    accelerometer would give; at a payload step it already feels the new payload).
+    ``"filtered"``: a first-order low-pass filter, time constant
     ``time_constant`` (s), of the backward difference of the measured velocity.
     """
 
@@ -127,12 +129,15 @@ def _rk4(plant, params, q, qd, tau, k1, h, substeps):
         return _store(solve_spd(inertia, tau - bias))
 
     for substep in range(substeps):
+        # Stage i: velocity v_i and acceleration a_i of the state (q, qd) = y' = (qd, a(q, qd)).
         a1 = k1 if substep == 0 else accelerations(q, qd)
-        q2 = qd + 0.5 * h * a1
-        a2 = accelerations(q + 0.5 * h * qd, qd + 0.5 * h * a1)
-        q3, a3 = qd + 0.5 * h * a2, accelerations(q + 0.5 * h * q2, qd + 0.5 * h * a2)
-        q4, a4 = qd + h * a3, accelerations(q + h * q3, qd + h * a3)
-        q, qd = _store((q + h / 6.0 * (qd + 2 * q2 + 2 * q3 + q4),
+        v2 = qd + 0.5 * h * a1
+        a2 = accelerations(q + 0.5 * h * qd, v2)
+        v3 = qd + 0.5 * h * a2
+        a3 = accelerations(q + 0.5 * h * v2, v3)
+        v4 = qd + h * a3
+        a4 = accelerations(q + h * v3, v4)
+        q, qd = _store((q + h / 6.0 * (qd + 2 * v2 + 2 * v3 + v4),
                         qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)))
     return q, qd
 
@@ -342,27 +347,38 @@ class Structure:
         return isinstance(other, Structure) and self._key == other._key
 
 
-def split_structure(model):
-    """``(rest, structure)``: ``model`` without its geometry leaves, and those leaves as a :class:`Structure`.
+_FIXED_POSITIONS: dict = {}
 
-    ``merge_structure(rest, structure)`` rebuilds ``model``. A leaf belongs to the structure
-    when ``model.parameters`` does not depend on it (found by tracing ``parameters``).
+
+def _fixed_positions(leaves, treedef):
+    """Positions of the array leaves ``parameters`` does not depend on (cached per tree structure)."""
+    array_positions = [i for i, leaf in enumerate(leaves) if eqx.is_array(leaf)]
+    key = (treedef, tuple((np.shape(leaves[i]), str(leaves[i].dtype)) for i in array_positions))
+    if key not in _FIXED_POSITIONS:
+        def parameters(*arrays):
+            rebuilt = list(leaves)
+            for position, array in zip(array_positions, arrays):
+                rebuilt[position] = array
+            return jax.tree.unflatten(treedef, rebuilt).parameters
+
+        closed = jax.make_jaxpr(parameters)(*[leaves[i] for i in array_positions])
+        used = {id(v) for eqn in closed.jaxpr.eqns for v in eqn.invars} | {id(v) for v in closed.jaxpr.outvars}
+        if len(_FIXED_POSITIONS) > 256:
+            _FIXED_POSITIONS.clear()
+        _FIXED_POSITIONS[key] = tuple(position for position, var in zip(array_positions, closed.jaxpr.invars)
+                                      if id(var) not in used)
+    return _FIXED_POSITIONS[key]
+
+
+def split_structure(model):
+    """``(rest, split)``: ``model`` without its geometry leaves, and those leaves as a :class:`Structure`.
+
+    ``merge_structure(rest, split)`` rebuilds ``model``. A leaf belongs to the structure when
+    ``model.parameters`` does not depend on it (found once per tree structure by tracing
+    ``parameters``) and its value is known (not traced).
     """
     leaves, treedef = jax.tree.flatten(model)
-    array_positions = [i for i, leaf in enumerate(leaves) if eqx.is_array(leaf)]
-
-    def parameters(*arrays):
-        rebuilt = list(leaves)
-        for position, array in zip(array_positions, arrays):
-            rebuilt[position] = array
-        return jax.tree.unflatten(treedef, rebuilt).parameters
-
-    closed = jax.make_jaxpr(parameters)(*[leaves[i] for i in array_positions])
-    used = {id(v) for eqn in closed.jaxpr.eqns for v in eqn.invars} | {id(v) for v in closed.jaxpr.outvars}
-    fixed = set()
-    for position, var in zip(array_positions, closed.jaxpr.invars):
-        if id(var) not in used and not isinstance(leaves[position], jax.core.Tracer):
-            fixed.add(position)
+    fixed = {i for i in _fixed_positions(leaves, treedef) if not isinstance(leaves[i], jax.core.Tracer)}
     rest = [_MOVED if i in fixed else leaf for i, leaf in enumerate(leaves)]
     structure = Structure([leaves[i] if i in fixed else None for i in range(len(leaves))])
     return jax.tree.unflatten(treedef, rest), (treedef, structure)
