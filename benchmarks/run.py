@@ -437,10 +437,12 @@ def main(argv=None) -> int:
     if "sweep" in results:
         results["sweep_10000_local_cluster_s"] = results["sweep"]["seconds"]
     results["section_seconds"] = {**results.get("section_seconds", {}), **timings}
+    from robotadapt._io import write_text_atomic
+
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    write_text_atomic(out / "results.json", json.dumps(results, indent=2) + "\n")
     if all(key in results for key in ("thesis_run", "batch", "sweep", "algorithms")):
-        (out / "results.md").write_text(table(results))
+        write_text_atomic(out / "results.md", table(results))
     print(f"benchmarks: wrote {out / 'results.json'}", file=sys.stderr)
     return 0
 

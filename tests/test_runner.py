@@ -352,16 +352,16 @@ def test_full_thesis_runs_and_reports(full_thesis):
 
 @pytest.mark.slow
 def test_balanced_case3_physics(full_thesis):
-    # Measured (10 s, thesis trajectory): CT 0.152 m; adaptive 0.036 m with 238 kg, augmented 0.036 m
-    # with 230 kg. The 10x / 10 % targets are not reached by this law (docs/scenarios.md).
+    # Measured (10 s, thesis trajectory, Gamma_m = 1e6): CT 0.152 m; adaptive 0.0102 m (x14.9) with
+    # 242 kg, augmented 0.0103 m with 244 kg; the pose effect is +23.9 kg (docs/scenarios.md).
     runs = _runs(full_thesis[2], "thesis-case3-balanced")
     ct = runs["computed_torque"]["max_cartesian_error_m"]
     assert ct == pytest.approx(runs["computed_torque_augmented"]["max_cartesian_error_m"], rel=1e-9)  # theta_g = 0
     for name in ("adaptive", "adaptive_augmented"):
-        assert runs[name]["max_cartesian_error_m"] < ct / 3.0
+        assert runs[name]["max_cartesian_error_m"] < ct / 10.0
         assert runs[name]["payload_change_estimate_kg"] == pytest.approx(215.0, rel=0.15)
-        # The bias is the pose effect on the links' effective mass, not payload: correcting for it
-        # brings the estimate to within 10 % of 215 kg.
+        # The raw estimate's excess is the pose effect on the links' effective mass, not payload:
+        # corrected for it the estimate is within 10 % of 215 kg.
         pose = runs[name]["link_mass_pose_change_kg"]["change_kg"]
         assert runs[name]["payload_change_estimate_kg"] - pose == pytest.approx(215.0, rel=0.10)
 

@@ -13,6 +13,7 @@ import os
 import signal
 import textwrap
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -104,6 +105,17 @@ AXES = """
 
 # ---------------------------------------------------------------------------------------------
 # the sweep file
+
+
+def test_example_sweep_files_plan():
+    # The shipped sweep files stay valid against the built-in scenarios they vary.
+    files = sorted((Path(__file__).resolve().parent.parent / "examples" / "sweeps").glob("*.toml"))
+    assert files, "examples/sweeps holds at least one sweep file"
+    for path in files:
+        plan = plan_sweep(load_sweep(path))
+        assert plan.points and plan.controllers, path
+    balanced = plan_sweep(load_sweep(files[0].parent / "balanced-gamma.toml"))
+    assert len(balanced.points) == 25 and balanced.controllers == ("adaptive",)
 
 
 def test_points_grid_list_and_random(base_file):
@@ -248,14 +260,12 @@ def cluster():
         yield client
 
 
-@pytest.mark.slow
 def test_dask_cluster_gives_the_local_table(base_file, tmp_path, local_table, cluster):
     spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
     table = run_sweep(spec, tmp_path / "out", client=cluster).table
     pd.testing.assert_frame_equal(table, local_table)
 
 
-@pytest.mark.slow
 def test_killed_worker_loses_and_duplicates_no_row(base_file, tmp_path, local_table, cluster):
     spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
     killed = threading.Event()

@@ -194,7 +194,8 @@ def _case3(scenario, runs) -> list[Claim]:
             f"{pose['change_kg']:+.3g} kg; the simple model's m2+m3 cannot tell that from payload.")
         claims.append(Claim(
             "Ch. 4, case 3, Fig. 4.16", f"combined change in m2 and m3 roughly 215 kg{label}", "215 kg",
-            f"{change:.4g} kg (change of the m2+m3 estimate across the step)",
+            f"{change:.4g} kg (change of the m2+m3 estimate across the step"
+            + ("" if pose is None else f"; {change - pose['change_kg']:.4g} kg less the pose effect") + ")",
             value_verdict(change, THESIS_PAYLOAD_CHANGE_KG),
             "The payload enters both rows of the constrained plant exactly as m3 does in the simple model, so the "
             "change is identifiable, but the link masses' share of the estimate depends on the pose." + pose_note

@@ -98,6 +98,24 @@ def build_schedule(scenario: Scenario, plant) -> ParameterSchedule | None:
     return payload_schedule(plant, [(event.time, event.mass) for event in scenario.events])
 
 
+def build_run_options(scenario: Scenario) -> dict:
+    """The scenario's keyword arguments of :func:`~robotadapt.sim.simulate` beyond models and reference.
+
+    Returns
+    -------
+    dict
+        ``noise`` (:class:`MeasurementNoise` or ``None``), ``sensor`` (:class:`SensorOptions`),
+        ``torque_limit`` (array, N or N m, or ``None``), ``divergence_bound`` and ``seed``.
+    """
+    noise, simulation = scenario.noise, scenario.simulation
+    return {"noise": None if noise is None else MeasurementNoise(np.asarray(noise.q_std), np.asarray(noise.qd_std),
+                                                                 np.asarray(noise.q_quantum)),
+            "sensor": SensorOptions(simulation.acceleration, simulation.acceleration_time_constant),
+            "torque_limit": None if simulation.torque_limit is None else np.asarray(simulation.torque_limit),
+            "divergence_bound": simulation.divergence_bound,
+            "seed": 0 if noise is None else noise.seed}
+
+
 def event_descriptions(scenario: Scenario) -> list[tuple[float, str]]:
     """``(time, "payload 10 -> 225 kg")`` for each event."""
     described, mass = [], scenario.plant.parameters["m3"]
@@ -347,12 +365,8 @@ def run_scenario(scenario: Scenario, *, progress: Progress | None = None, step: 
         return output
     plant = build_plant(scenario)
     schedule = build_schedule(scenario, plant)
-    noise = None if scenario.noise is None else MeasurementNoise(np.asarray(scenario.noise.q_std),
-                                                                 np.asarray(scenario.noise.qd_std),
-                                                                 np.asarray(scenario.noise.q_quantum))
+    options = build_run_options(scenario)
     simulation = scenario.simulation
-    sensor = SensorOptions(simulation.acceleration, simulation.acceleration_time_constant)
-    limit = None if simulation.torque_limit is None else np.asarray(simulation.torque_limit)
     runs, extras = {}, {"thesis_case": scenario.thesis_case, "parameter_units": dict(PARAMETER_UNITS)}
     fits = {}
     for offset, spec in enumerate(scenario.controllers):
@@ -360,10 +374,8 @@ def run_scenario(scenario: Scenario, *, progress: Progress | None = None, step: 
             progress(step + offset, total, f"{scenario.name}: {spec.name}")
         started = time.perf_counter()
         controller = build_controller(scenario, spec)
-        result = simulate(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
-                          torque_limit=limit, substeps=simulation.substeps,
-                          divergence_bound=simulation.divergence_bound,
-                          seed=0 if scenario.noise is None else scenario.noise.seed, check=False)
+        result = simulate(plant, controller, reference, schedule=schedule, substeps=simulation.substeps,
+                          check=False, **options)
         metrics = run_metrics(scenario, spec, plant, result)
         metrics["wall_time_s"] = time.perf_counter() - started
         if scenario.analysis.best_fit and spec.adaptation is not None and result.ok:

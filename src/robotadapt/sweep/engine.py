@@ -127,7 +127,6 @@ def _json_key(data) -> str:
 
 def _pieces(scenario, spec):
     """The simulator inputs of one controller of a scenario, built as ``robotadapt run`` builds them."""
-    from ..sim import MeasurementNoise, SensorOptions
     from ..study import runner
 
     data = scenario.to_dict()
@@ -139,16 +138,11 @@ def _pieces(scenario, spec):
     schedule = _cached("schedule", _json_key([data["plant"], events]), lambda: runner.build_schedule(scenario, plant))
     controller = _cached("controller", _json_key([data["plant"], spec.to_dict()]),
                          lambda: runner.build_controller(scenario, spec))
-    noise = None if scenario.noise is None else MeasurementNoise(np.asarray(scenario.noise.q_std),
-                                                                 np.asarray(scenario.noise.qd_std),
-                                                                 np.asarray(scenario.noise.q_quantum))
-    simulation = scenario.simulation
-    sensor = SensorOptions(simulation.acceleration, simulation.acceleration_time_constant)
-    limit = None if simulation.torque_limit is None else np.asarray(simulation.torque_limit)
-    run = Run(plant, controller, schedule=schedule, noise=noise, torque_limit=limit,
-              divergence_bound=simulation.divergence_bound, seed=0 if scenario.noise is None else scenario.noise.seed)
+    options = runner.build_run_options(scenario)
+    sensor = options.pop("sensor")
+    run = Run(plant, controller, schedule=schedule, **options)
     summary = RunSummary(adaptive=spec.adaptation is not None, payload_window=scenario.analysis.payload_window)
-    return run, reference, sensor, int(simulation.substeps), summary
+    return run, reference, sensor, int(scenario.simulation.substeps), summary
 
 
 @dataclass(frozen=True)
