@@ -356,7 +356,7 @@ def test_simulate_input_errors(plant, path):
     with pytest.raises(ModelError, match=r"reference.q must have shape \(3, 2\), got \(3, 3\)"):
         simulate(plant, controller, Samples([0.0, 0.1, 0.2], n=3))
     with pytest.raises(ModelError, match=r"reference.t must be uniformly spaced and increasing, got steps from "
-                                         r".*0\.1.* to .*0\.(2|19999)"):
+                                         r"0\.1 to 0\.2 s$"):
         simulate(plant, controller, Samples([0.0, 0.1, 0.3]))
     with pytest.raises(ModelError, match=r"uniformly spaced and increasing"):
         simulate(plant, controller, Samples([0.0, -0.1, -0.2]))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
 
 from ..config import load, parse_override
 from ..errors import ConfigError
@@ -106,4 +107,7 @@ def run(args) -> int:
         return EXIT_RUN_FAILED
     if not args.quiet:
         print(f"wrote {len(summary.files)} files to {args.out} (metrics: {args.out}/metrics.json)")
+        report = Path(args.out) / "report.html"
+        if report.exists():
+            print(f"report: {report} (Markdown: {report.with_suffix('.md')})")
     return 0

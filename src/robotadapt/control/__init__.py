@@ -1,7 +1,7 @@
 """Controllers of robotadapt: computed torque, PD, adaptive laws, and gain design."""
 
 from .adaptation import AdaptationLaw
-from .adaptive import AdaptiveState, CraigAdaptive, SpongOrtegaAdaptive
+from .adaptive import AbstractAdaptiveController, AdaptiveState, CraigAdaptive, SpongOrtegaAdaptive
 from .base import AbstractController, Measurement, Setpoint, tracking_errors
 from .computed_torque import ComputedTorque
 from .gains import (
@@ -22,7 +22,7 @@ from .pd import PDController
 from .slotine_li import SlotineLi
 
 __all__ = [
-    "AbstractController", "AdaptationGains", "AdaptationLaw", "AdaptiveState", "ComputedTorque",
+    "AbstractAdaptiveController", "AbstractController", "AdaptationGains", "AdaptationLaw", "AdaptiveState", "ComputedTorque",
     "CraigAdaptive", "LyapunovMatrices", "Measurement", "PDController", "PDGains", "SPRCheck",
     "Setpoint", "SlotineLi", "SpongOrtegaAdaptive", "THESIS_GAIN_SPEC", "adaptation_gains",
     "check_spr", "design_pd_gains", "lyapunov_function", "lyapunov_matrices", "require_spr",

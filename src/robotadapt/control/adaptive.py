@@ -27,14 +27,41 @@ class AdaptiveState(eqx.Module):
     estimate: jax.Array
 
 
-class _AdaptiveBase(AbstractController):
-    model: eqx.AbstractVar[AbstractModel]
-    kp: eqx.AbstractVar[jax.Array]
-    kv: eqx.AbstractVar[jax.Array]
-    psi: eqx.AbstractVar[jax.Array]
-    law: eqx.AbstractVar[AdaptationLaw]
-    initial_estimate: eqx.AbstractVar[jax.Array]
-    regressor_signals: eqx.AbstractVar[str]
+class AbstractAdaptiveController(AbstractController):
+    """Base of the adaptive laws: a linear-in-parameters model whose parameters are adapted.
+
+    Holds the fields every adaptive law shares and the state handling (the state is an
+    :class:`AdaptiveState` starting at ``initial_estimate``); a subclass adds its gains and
+    ``__call__``, and calls :meth:`_set_adaptation` from its ``__init__``.
+
+    Attributes
+    ----------
+    model : AbstractModel
+        Linear-in-parameters controller model, ``k`` parameters.
+    law : AdaptationLaw
+        Gains ``Gamma``, bounds and robust modifications, ``k`` of each.
+    initial_estimate : jax.Array, shape (k,)
+    regressor_signals : {"measured", "desired"}
+    """
+
+    model: AbstractModel
+    law: AdaptationLaw
+    initial_estimate: jax.Array
+    regressor_signals: str = eqx.field(static=True)
+
+    def _set_adaptation(self, model, law, initial_estimate, regressor_signals):
+        k = model.parameters.shape[0]
+        if law.n_params != k:
+            raise ModelError(f"the adaptation law has {law.n_params} gains but the model has {k} parameters "
+                             f"{model.parameter_names}")
+        self.model = model
+        self.law = law
+        self.initial_estimate = model.parameters if initial_estimate is None else jnp.asarray(initial_estimate,
+                                                                                            dtype=float)
+        if self.initial_estimate.shape != (k,):
+            raise ModelError(f"initial_estimate must have shape ({k},), got {self.initial_estimate.shape}")
+        check_regressor_signals(regressor_signals)
+        self.regressor_signals = regressor_signals
 
     def init(self, measurement, setpoint):
         return AdaptiveState(self.initial_estimate)
@@ -46,32 +73,30 @@ class _AdaptiveBase(AbstractController):
     def is_adaptive(self) -> bool:
         return True
 
+
+class _AdaptiveComputedTorque(AbstractAdaptiveController):
+    """Gains of the computed-torque family: ``kp``, ``kv`` and the ``E1`` filter corner ``psi``."""
+
+    kp: jax.Array
+    kv: jax.Array
+    psi: jax.Array
+
+    def __init__(self, model, kp, kv, psi, law, initial_estimate=None, regressor_signals="measured"):
+        n = model.n_dof
+        self.kp = as_gain_vector(kp, n, "kp")
+        self.kv = as_gain_vector(kv, n, "kv")
+        self.psi = as_gain_vector(psi, n, "psi")
+        if not any(isinstance(x, jax.core.Tracer) for x in (self.kp, self.kv, self.psi)):
+            require_spr(self.kp, self.kv, self.psi, joint_names=model.coordinate_names)
+        self._set_adaptation(model, law, initial_estimate, regressor_signals)
+
     def filtered_error(self, errors):
         """``E1 = Ed + Psi E`` (eq 3.10)."""
         position_error, velocity_error = errors
         return velocity_error + self.psi * position_error
 
 
-def _init_adaptive(self, model, kp, kv, psi, law, initial_estimate, regressor_signals):
-    n, k = model.n_dof, model.parameters.shape[0]
-    self.model = model
-    self.kp = as_gain_vector(kp, n, "kp")
-    self.kv = as_gain_vector(kv, n, "kv")
-    self.psi = as_gain_vector(psi, n, "psi")
-    if not any(isinstance(x, jax.core.Tracer) for x in (self.kp, self.kv, self.psi)):
-        require_spr(self.kp, self.kv, self.psi, joint_names=model.coordinate_names)
-    if law.n_params != k:
-        raise ModelError(f"the adaptation law has {law.n_params} gains but the model has {k} parameters "
-                         f"{model.parameter_names}")
-    self.law = law
-    self.initial_estimate = model.parameters if initial_estimate is None else jnp.asarray(initial_estimate, dtype=float)
-    if self.initial_estimate.shape != (k,):
-        raise ModelError(f"initial_estimate must have shape ({k},), got {self.initial_estimate.shape}")
-    check_regressor_signals(regressor_signals)
-    self.regressor_signals = regressor_signals
-
-
-class SpongOrtegaAdaptive(_AdaptiveBase):
+class SpongOrtegaAdaptive(_AdaptiveComputedTorque):
     """The thesis's controller: adaptive computed torque on a static best-guess model.
 
     Control (eqs 3.21, 3.22, 3.25, 3.27)::
@@ -102,17 +127,6 @@ class SpongOrtegaAdaptive(_AdaptiveBase):
     regressor_signals : {"measured", "desired"}
     """
 
-    model: AbstractModel
-    kp: jax.Array
-    kv: jax.Array
-    psi: jax.Array
-    law: AdaptationLaw
-    initial_estimate: jax.Array
-    regressor_signals: str = eqx.field(static=True)
-
-    def __init__(self, model, kp, kv, psi, law, initial_estimate=None, regressor_signals="measured"):
-        _init_adaptive(self, model, kp, kv, psi, law, initial_estimate, regressor_signals)
-
     def __call__(self, t, measurement, setpoint, state, dt):
         errors = tracking_errors(measurement, setpoint)
         q, qd = measurement.q, measurement.qd
@@ -127,7 +141,7 @@ class SpongOrtegaAdaptive(_AdaptiveBase):
         return tau, AdaptiveState(estimate)
 
 
-class CraigAdaptive(_AdaptiveBase):
+class CraigAdaptive(_AdaptiveComputedTorque):
     """Craig's adaptive computed torque (eqs 3.1-3.20): the estimated model is inverted.
 
     Control and adaptation::
@@ -143,17 +157,6 @@ class CraigAdaptive(_AdaptiveBase):
     ----------
     As :class:`SpongOrtegaAdaptive`; ``initial_estimate`` defaults to the model's parameters.
     """
-
-    model: AbstractModel
-    kp: jax.Array
-    kv: jax.Array
-    psi: jax.Array
-    law: AdaptationLaw
-    initial_estimate: jax.Array
-    regressor_signals: str = eqx.field(static=True)
-
-    def __init__(self, model, kp, kv, psi, law, initial_estimate=None, regressor_signals="measured"):
-        _init_adaptive(self, model, kp, kv, psi, law, initial_estimate, regressor_signals)
 
     def __call__(self, t, measurement, setpoint, state, dt):
         errors = tracking_errors(measurement, setpoint)

@@ -2,20 +2,14 @@
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
-import jax.numpy as jnp
 
 from ..dynamics.terms import passivity_forces
-from ..errors import ModelError
-from ..model.base import AbstractModel
-from .adaptation import AdaptationLaw
-from .adaptive import AdaptiveState
-from .base import AbstractController, as_gain_vector, tracking_errors
-from ._common import check_regressor_signals
+from .adaptive import AbstractAdaptiveController, AdaptiveState
+from .base import as_gain_vector, tracking_errors
 
 
-class SlotineLi(AbstractController):
+class SlotineLi(AbstractAdaptiveController):
     """Passivity-based adaptive control: no acceleration measurement, no mass-matrix inverse.
 
     With ``s = Ed + Lambda E``, ``qd_r = qd_d + Lambda E`` and ``qdd_r = qdd_d + Lambda Ed``::
@@ -42,36 +36,13 @@ class SlotineLi(AbstractController):
     regressor_signals : {"measured", "desired"}
     """
 
-    model: AbstractModel
     lambda_: jax.Array
     kd: jax.Array
-    law: AdaptationLaw
-    initial_estimate: jax.Array
-    regressor_signals: str = eqx.field(static=True)
 
     def __init__(self, model, lambda_, kd, law, initial_estimate=None, regressor_signals="measured"):
-        n, k = model.n_dof, model.parameters.shape[0]
-        self.model = model
-        self.lambda_ = as_gain_vector(lambda_, n, "lambda_")
-        self.kd = as_gain_vector(kd, n, "kd")
-        if law.n_params != k:
-            raise ModelError(f"the adaptation law has {law.n_params} gains but the model has {k} parameters")
-        self.law = law
-        self.initial_estimate = model.parameters if initial_estimate is None else jnp.asarray(initial_estimate, dtype=float)
-        if self.initial_estimate.shape != (k,):
-            raise ModelError(f"initial_estimate must have shape ({k},), got {self.initial_estimate.shape}")
-        check_regressor_signals(regressor_signals)
-        self.regressor_signals = regressor_signals
-
-    def init(self, measurement, setpoint):
-        return AdaptiveState(self.initial_estimate)
-
-    def parameter_estimate(self, state):
-        return state.estimate
-
-    @property
-    def is_adaptive(self) -> bool:
-        return True
+        self.lambda_ = as_gain_vector(lambda_, model.n_dof, "lambda_")
+        self.kd = as_gain_vector(kd, model.n_dof, "kd")
+        self._set_adaptation(model, law, initial_estimate, regressor_signals)
 
     def __call__(self, t, measurement, setpoint, state, dt):
         position_error, velocity_error = tracking_errors(measurement, setpoint)

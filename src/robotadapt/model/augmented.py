@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 
 from ..errors import ModelError
-from .base import AbstractModel
+from .base import AbstractModel, WrappedModel
 
 TERM_KINDS = ("gravity", "velocity")
 
@@ -71,7 +71,7 @@ def coulomb_friction(coordinate: int, smoothing: float = 1e-2, name: str | None 
                      lambda q, qd: jnp.tanh(qd[..., coordinate] / smoothing), "velocity")
 
 
-class AugmentedModel(AbstractModel):
+class AugmentedModel(WrappedModel):
     """``base`` plus adaptive basis terms; parameters are ``base.parameters`` then the terms'.
 
     Parameters
@@ -90,7 +90,6 @@ class AugmentedModel(AbstractModel):
     'Fx_bias'
     """
 
-    base: AbstractModel
     terms: tuple[BasisTerm, ...]
     values: jax.Array
 
@@ -109,27 +108,12 @@ class AugmentedModel(AbstractModel):
                                  f"but the model has coordinates 0..{base.n_dof - 1}")
 
     @property
-    def n_dof(self):
-        return self.base.n_dof
-
-    @property
-    def coordinate_names(self):
-        return self.base.coordinate_names
-
-    @property
-    def coordinate_kinds(self):
-        return self.base.coordinate_kinds
-
-    @property
     def parameters(self):
         return jnp.concatenate([self.base.parameters, self.values])
 
     @property
     def parameter_names(self):
         return self.base.parameter_names + tuple(term.name for term in self.terms)
-
-    def validity_margin(self, q):
-        return self.base.validity_margin(q)
 
     def inverse_dynamics_with(self, params, q, qd, qdd, *, gravity: bool = True):
         n_base = self.base.parameters.shape[0]

@@ -75,3 +75,28 @@ class AbstractModel(eqx.Module):
         jax.Array, shape (..., n_dof)
             ``M(q) qdd + V(q, qd) [+ G(q)]`` (N m for revolute, N for prismatic coordinates).
         """
+
+
+class WrappedModel(AbstractModel):
+    """A model built on another one, ``base``, with the same coordinates and valid region.
+
+    Subclasses (a reparameterisation, added basis terms) change only the parameters and the
+    forces; coordinates, their names and kinds and the validity margin are ``base``'s.
+    """
+
+    base: AbstractModel
+
+    @property
+    def n_dof(self):
+        return self.base.n_dof
+
+    @property
+    def coordinate_names(self):
+        return self.base.coordinate_names
+
+    @property
+    def coordinate_kinds(self):
+        return self.base.coordinate_kinds
+
+    def validity_margin(self, q):
+        return self.base.validity_margin(q)

@@ -10,10 +10,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ModelError
-from .base import AbstractModel
+from .base import WrappedModel
 
 
-class LinearParameterModel(AbstractModel):
+class LinearParameterModel(WrappedModel):
     """A model whose parameters ``p`` enter the base model's through an affine map.
 
     The base model's parameter vector is ``pi = matrix @ p + offset``. Because the base
@@ -41,7 +41,6 @@ class LinearParameterModel(AbstractModel):
     LinearParameterModel.from_function : build ``matrix`` and ``offset`` from a function.
     """
 
-    base: AbstractModel
     values: jax.Array
     matrix: jax.Array
     offset: jax.Array
@@ -91,27 +90,12 @@ class LinearParameterModel(AbstractModel):
         return cls(base, names, values, matrix, offset)
 
     @property
-    def n_dof(self):
-        return self.base.n_dof
-
-    @property
-    def coordinate_names(self):
-        return self.base.coordinate_names
-
-    @property
-    def coordinate_kinds(self):
-        return self.base.coordinate_kinds
-
-    @property
     def parameters(self):
         return self.values
 
     @property
     def parameter_names(self):
         return self.names
-
-    def validity_margin(self, q):
-        return self.base.validity_margin(q)
 
     def base_parameters(self, params=None):
         """The base model's parameters ``matrix @ p + offset`` for ``p`` (default :attr:`parameters`)."""

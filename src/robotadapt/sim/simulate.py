@@ -458,7 +458,7 @@ def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=N
     steps = np.diff(t)
     if steps[0] <= 0 or not np.allclose(steps, steps[0], rtol=1e-9, atol=1e-12):
         raise ModelError(f"reference.t must be uniformly spaced and increasing, got steps from "
-                         f"{steps.min()!r} to {steps.max()!r} s")
+                         f"{float(steps.min()):g} to {float(steps.max()):g} s")
     schedule = ParameterSchedule.constant(plant.parameters) if schedule is None else schedule
     if schedule.values.shape[-1] != plant.parameters.shape[0]:
         raise ModelError(f"the schedule's parameter vectors have {schedule.values.shape[-1]} entries, "
