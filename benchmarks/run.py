@@ -3,7 +3,7 @@
 Writes ``bench/results.json`` and ``bench/results.md`` (a readable table). Sections:
 
 * ``thesis_run`` -- the thesis case-3 run (``thesis-case3``, controller ``adaptive``, 10 s at
-  1 kHz, RK4 with the scenario's 4 sub-steps): robotadapt's steady-state time beside the same
+  1 kHz, RK4 with the scenario's one step per sample): robotadapt's steady-state time beside the same
   closed loop as a Python loop with Pinocchio for the plant and as a Python loop with the plant
   by the library's Newton-Euler recursion on floats; compile times cold and cached (fresh
   processes with an empty and a filled persistent cache);
@@ -87,8 +87,8 @@ def thesis_run(quick: bool) -> dict:
     ours()
     first_call = time.perf_counter() - started
     ours_s = _best(ours)
-    ours(1)
-    ours_one_s = _best(lambda: ours(1))
+    ours(4)
+    ours_four_s = _best(lambda: ours(4))
     expected = np.asarray(simulate(plant, controller, reference, schedule=schedule, substeps=substeps).q)
 
     law = controller.law
@@ -115,7 +115,7 @@ def thesis_run(quick: bool) -> dict:
     numpy_s = numpy_part_s * n / numpy_steps
     compile_cold, compile_cached = compile_times(quick)
     return {
-        "ours_s": ours_s, "ours_1_substep_s": ours_one_s, "first_call_in_process_s": first_call,
+        "ours_s": ours_s, "ours_4_substeps_s": ours_four_s, "first_call_in_process_s": first_call,
         "pinocchio_loop_s": pinocchio_s, "numpy_loop_s": numpy_s,
         "numpy_loop_note": f"extrapolated linearly from the first {numpy_steps} of {n} samples"
         if numpy_steps < n else "measured",
@@ -303,6 +303,10 @@ def _six_link_chain():
     return ra.Chain(links)
 
 
+JIT_BATCH = 500
+"""States per batched call of plain ``jax.jit`` in the algorithms section (the scalar_jit column uses 10 000)."""
+
+
 def algorithms(quick: bool) -> dict:
     import jax
     import jax.numpy as jnp
@@ -338,10 +342,13 @@ def algorithms(quick: bool) -> dict:
             fast_batched = scalar_jit(fn, batched=True, copy_limit=None)
             args1 = tuple(jnp.asarray(x[0]) for x in (q, qd, qdd))
             argsb = tuple(jnp.asarray(x) for x in (q, qd, qdd))
-            for compiled, args in ((single, args1), (batched, argsb), (fast_single, args1), (fast_batched, argsb)):
+            # `jax.jit` of the function as written costs up to ~10 ms per state on the 6-link chain
+            # (docs/performance.md, "Where the time goes" 2): measured on fewer states, per state.
+            argsj = tuple(x[:JIT_BATCH] for x in argsb)
+            for compiled, args in ((single, args1), (batched, argsj), (fast_single, args1), (fast_batched, argsb)):
                 jax.block_until_ready(compiled(*args))
-            np.testing.assert_allclose(np.asarray(fast_batched(*argsb)), np.asarray(batched(*argsb)), rtol=1e-9,
-                                       atol=1e-9)
+            np.testing.assert_allclose(np.asarray(fast_batched(*argsb))[:JIT_BATCH], np.asarray(batched(*argsj)),
+                                       rtol=1e-9, atol=1e-9)
 
             @jax.jit
             def in_loop(q, qd, qdd, fn=fn):
@@ -352,7 +359,7 @@ def algorithms(quick: bool) -> dict:
             jax.block_until_ready(in_loop(*args1))
             calls = 200 if quick else 2000
             per_call = _best(lambda: [jax.block_until_ready(single(*args1)) for _ in range(calls)]) / calls
-            per_eval_batched = _best(lambda: jax.block_until_ready(batched(*argsb))) / batch
+            per_eval_batched = _best(lambda: jax.block_until_ready(batched(*argsj))) / argsj[0].shape[0]
             per_eval_loop = _best(lambda: jax.block_until_ready(in_loop(*args1))) / loop
             fast_call = _best(lambda: [jax.block_until_ready(fast_single(*args1)) for _ in range(calls)]) / calls
             fast_batch = _best(lambda: jax.block_until_ready(fast_batched(*argsb))) / batch
@@ -376,10 +383,10 @@ def table(results: dict) -> str:
     thesis, batch, sweep = results["thesis_run"], results["batch"], results["sweep"]
     lines = [f"# robotadapt benchmarks", "", f"Machine: {results['machine']}. Date: {results['date']}.", "",
              "## Thesis case-3 run (10 s at 1 kHz, adaptive law, RK4 with "
-             f"{thesis['substeps']} sub-steps, payload step)", "",
+             f"{thesis['substeps']} step(s) per sample, payload step)", "",
              "| | seconds | robotadapt is faster by |", "|---|---:|---:|",
              f"| robotadapt, steady state | {thesis['ours_s']:.3f} | |",
-             f"| robotadapt, steady state, 1 sub-step | {thesis['ours_1_substep_s']:.3f} | |",
+             f"| robotadapt, steady state, 4 sub-steps per sample (for comparison) | {thesis['ours_4_substeps_s']:.3f} | |",
              f"| Python loop, Pinocchio plant | {thesis['pinocchio_loop_s']:.2f} | "
              f"{thesis['speedup_vs_pinocchio_loop']:.1f}x |",
              f"| Python loop, NumPy/float plant ({thesis['numpy_loop_note']}) | {thesis['numpy_loop_s']:.1f} | "
@@ -398,7 +405,8 @@ def table(results: dict) -> str:
               f"{sweep['seconds']:.1f} s ({sweep['completed']} completed). {sweep['note']}.", "",
               "## Algorithms (microseconds per evaluation)", "",
               "`jax.jit`: the function as written; `scalar_jit`: evaluated scalar by scalar "
-              "(`robotadapt.sim.scalarize`). Batched: 10 000 states in one call.", "",
+              f"(`robotadapt.sim.scalarize`). Batched: {JIT_BATCH} states in one call for `jax.jit`, "
+              "10 000 for `scalar_jit`.", "",
               "| chain | algorithm | jit, one call | scalar_jit, one call | in a compiled loop | jit, batched | "
               "scalar_jit, batched | Pinocchio, one call |", "|---|---|---:|---:|---:|---:|---:|---:|"]
     for chain, entry in results["algorithms"].items():

@@ -189,6 +189,22 @@ def test_batch_padding_reuses_the_program_and_drops_the_padding(setting):
     oracles.compare("padded batch vs full batch", part.q, np.asarray(full.q)[:2], rtol=0.0)
 
 
+def test_blocks_run_through_one_program_and_give_the_same_numbers(setting):
+    _, reference, _ = setting
+    runs = _runs(setting, count=4)
+    whole = simulate_batch(runs, reference, substeps=1, batch_size=4)   # compiled by the padding test
+    simulate_batch(runs[:2], reference, substeps=1)
+    with cl.count_compilations() as compilations:
+        blocks = simulate_batch(runs[:3], reference, substeps=1, block_size=2)   # 2, then 1 + 1 padding
+    assert compilations == [], "blocks of one size share the program of a batch of that size"
+    assert blocks.q.shape[0] == 3 and blocks.t.shape == reference.t.shape
+    for name in ("q", "tau", "estimates", "status"):
+        oracles.compare(f"blocks vs one batch ({name})", getattr(blocks, name), np.asarray(getattr(whole, name))[:3],
+                        rtol=0.0)
+    with pytest.raises(ModelError, match=r"block_size must be a positive integer or None, got 0"):
+        simulate_batch(runs, reference, substeps=1, block_size=0)
+
+
 def test_stacked_layout_gives_the_same_numbers(setting):
     _, reference, _ = setting
     runs = _runs(setting, count=2)

@@ -11,6 +11,7 @@ dynamics are linear in ``pi``, which is what makes regressors possible.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -43,6 +44,13 @@ def inertial_vector(mass, com, inertia):
     >>> [round(float(v), 3) for v in pi]
     [2.0, 1.0, 0.0, 0.0, 0.1, 0.0, 0.7, 0.0, 0.0, 0.7]
     """
+    if not any(isinstance(x, jax.core.Tracer) for x in (mass, com, inertia)):
+        # Known values: the same formula on NumPy floats. Op-by-op JAX would dispatch ~50 tiny
+        # programs per body (about 5 ms), and models evaluate their parameters eagerly in
+        # validation and batching.
+        com, inertia = np.asarray(com, dtype=float), np.asarray(inertia, dtype=float)
+        values = standard_parameters(float(np.asarray(mass)), tuple(com), tuple(map(tuple, inertia)))
+        return jnp.asarray(np.array(values, dtype=float))
     mass = jnp.asarray(mass, dtype=float)
     com = jnp.asarray(com, dtype=float)
     inertia = jnp.asarray(inertia, dtype=float)

@@ -148,9 +148,15 @@ def _batched(dynamic, static, splits, reference, sensor, substeps, summary, copy
     return jax.vmap(one)(dynamic)
 
 
+BLOCK_SIZE = 1024
+"""Default most runs per compiled call of :func:`simulate_batch`. Measured on the thesis run
+(docs/performance.md): the cost per run and sample is flat up to about 1 000 runs and grows
+beyond (2x at 10 000), when a block's state no longer fits the caches."""
+
+
 def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int = 4,
                    summary: Callable | None = None, batch_size: int | None = None, check: bool = False,
-                   layout: str = "scalar"):
+                   layout: str = "scalar", block_size: int | None = BLOCK_SIZE):
     """Simulate runs that differ only in numbers as one vectorised program.
 
     Parameters
@@ -175,6 +181,10 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         Raise :class:`~robotadapt.errors.SimulationError` for the first failed run.
     layout : {"scalar", "stacked"}
         The loop's layout (``docs/performance.md``); ``"stacked"`` only for comparisons.
+    block_size : int or None
+        Most runs per compiled call (default :data:`BLOCK_SIZE`): a larger batch runs block by
+        block through one program (the last block padded), which keeps each block's state in
+        the CPU caches; ``None`` runs the whole batch at once.
 
     Returns
     -------
@@ -216,15 +226,23 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
                 f"run {index} differs in structure from run 0 (models, law, options or geometry), so they cannot "
                 f"share one compiled program; group runs by robotadapt.sim.batch.structure_key and batch each group"
             )
+    if block_size is not None and int(block_size) < 1:
+        raise ModelError(f"block_size must be a positive integer or None, got {block_size!r}")
     count = len(prepared)
-    padded = prepared + [first] * ((batch_size or count) - count)
-    # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
-    stacked = jax.tree.map(lambda *leaves: jnp.asarray(np.stack([np.asarray(leaf) for leaf in leaves])),
-                           *[item.dynamic for item in padded])
+    total = batch_size or count
+    block = total if block_size is None else min(total, int(block_size))
+    padded = prepared + [first] * (-(-total // block) * block - count)
     enable_compilation_cache()
-    out = _batched(stacked, first.static, first.splits, reference, sensor, int(substeps), summary,
-                   BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
-    out = jax.tree.map(lambda leaf: np.asarray(leaf)[:count] if eqx.is_array(leaf) else leaf, out)
+    outputs = []
+    for start in range(0, len(padded), block):
+        # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
+        stacked = jax.tree.map(lambda *leaves: jnp.asarray(np.stack([np.asarray(leaf) for leaf in leaves])),
+                               *[item.dynamic for item in padded[start:start + block]])
+        out = _batched(stacked, first.static, first.splits, reference, sensor, int(substeps), summary,
+                       BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
+        outputs.append(jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out))
+    out = jax.tree.map(lambda *leaves: np.concatenate(leaves)[:count] if isinstance(leaves[0], np.ndarray)
+                       else leaves[0], *outputs)
     if summary is None:
         # Shared, unbatched fields come back batched from vmap; keep them as the loop gives them.
         out = eqx.tree_at(lambda r: (r.t, r.q_desired, r.qd_desired, r.qdd_desired), out,

@@ -402,14 +402,27 @@ def merge_structure(rest, split):
     return jax.tree.unflatten(treedef, merged)
 
 
+_SPLIT_MODELS: dict = {}
+
+
+def _split_structure_of(model):
+    """:func:`split_structure`, remembered per model object (batches and sweeps share their models)."""
+    hit = _SPLIT_MODELS.get(id(model))
+    if hit is None or hit[0] is not model:
+        if len(_SPLIT_MODELS) > 1024:
+            _SPLIT_MODELS.clear()
+        hit = _SPLIT_MODELS[id(model)] = (model, split_structure(model))
+    return hit[1]
+
+
 def split_parts(plant, controller):
     """:func:`split_structure` of the plant and of the controller's model.
 
     Returns ``(plant_rest, controller_rest, splits)``, the first three arguments of
     :func:`_simulate_structured`.
     """
-    plant_rest, plant_split = split_structure(plant)
-    model_rest, model_split = split_structure(controller.model)
+    plant_rest, plant_split = _split_structure_of(plant)
+    model_rest, model_split = _split_structure_of(controller.model)
     controller_rest = eqx.tree_at(lambda c: c.model, controller, model_rest)
     return plant_rest, controller_rest, (plant_split, model_split)
 

@@ -14,6 +14,7 @@ adaptive law estimate ``theta_g`` with a single extra column
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 
 import equinox as eqx
@@ -97,9 +98,16 @@ def sam_gravity_parameter(params: Mapping[str, float], R: float = sam.R_DEFAULT,
     >>> round(sam_gravity_parameter(sam.TABLE_4_1_TRUE), 6)
     104.355
     """
-    plant = sam.complex_model(params, R=R, Z=Z, branch=branch)
+    key = tuple(sorted((name, float(value)) for name, value in params.items()))
+    return _gravity_parameter(key, float(R), float(Z), branch, float(x))
+
+
+@functools.lru_cache(maxsize=256)
+def _gravity_parameter(params: tuple, R: float, Z: float, branch: str, x: float) -> float:
+    # Memoised: scenario validation asks for it once per augmented controller, a sweep per run.
+    plant = sam.complex_model(dict(params), R=R, Z=Z, branch=branch)
     term = sam_gravity_basis(R, Z, branch)
-    return float(_gravity_ratio(plant, term, jnp.array([0.0, float(x)])))
+    return float(_gravity_ratio(plant, term, jnp.array([0.0, x])))
 
 
 def augmented_simple_model(params: Mapping[str, float] | None = None, *, gravity_nominal: float = 0.0,
