@@ -282,3 +282,14 @@ def test_killed_worker_loses_and_duplicates_no_row(base_file, tmp_path, local_ta
     assert sorted(table["run"]) == list(range(8)), "every run exactly once"
     assert len(list((tmp_path / "out" / "chunks").glob("chunk-*.parquet"))) == 4
     pd.testing.assert_frame_equal(table, local_table)
+
+
+def test_workers_option_starts_a_local_cluster_and_gives_the_local_table(base_file, tmp_path, local_table, capfd):
+    pytest.importorskip("distributed")
+    path = sweep_file(base_file.parent, DASK_AXES, DASK_HEAD)
+    assert cli.main(["sweep", path, "--out", str(tmp_path / "out"), "--workers", "2", "--no-progress"]) == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "out" / "sweep.parquet"), local_table)
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and "ERROR" not in err, err
+    assert cli.main(["sweep", path, "--out", str(tmp_path / "other"), "--workers", "0"]) == 2
+    assert "--workers must be at least 1, got 0" in capfd.readouterr().err

@@ -14,6 +14,7 @@ sweep file or any other error.
 from __future__ import annotations
 
 import contextlib
+import logging
 import sys
 
 from ..errors import ConfigError
@@ -59,7 +60,10 @@ def _client(args):
         return
     if args.workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    # The cluster is ours and ends with the sweep: its workers' shutdown chatter (heartbeats to a
+    # scheduler that has just closed) is not news; lost chunks and failures are reported by the sweep.
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=logging.CRITICAL) as cluster:
         with Client(cluster) as client:
             yield client
 
