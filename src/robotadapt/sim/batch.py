@@ -101,13 +101,7 @@ _SPLITS: dict = {}
 
 def _split(plant, controller):
     """:func:`split_parts`, remembered per (plant, controller) object pair (sweeps reuse their models)."""
-    key = (id(plant), id(controller))
-    hit = _SPLITS.get(key)
-    if hit is None or hit[0] is not plant or hit[1] is not controller:
-        if len(_SPLITS) > 1024:
-            _SPLITS.clear()
-        hit = _SPLITS[key] = (plant, controller, _sim.split_parts(plant, controller))
-    return hit[2]
+    return _sim._memo_by_identity(_SPLITS, (plant, controller), lambda: _sim.split_parts(plant, controller))
 
 
 def _prepare(run: Run, reference, sensor) -> _Prepared:

@@ -25,6 +25,7 @@ and seed stays a run-time input, so a new payload, estimate or gain does not rec
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import equinox as eqx
 import jax
@@ -402,17 +403,27 @@ def merge_structure(rest, split):
     return jax.tree.unflatten(treedef, merged)
 
 
+def _memo_by_identity(cache: dict, objects: tuple, build: Callable, limit: int = 1024):
+    """``build()``, remembered in ``cache`` for these very ``objects`` (compared by identity).
+
+    The objects are kept alive with the entry, so an ``id`` is never reused for another object
+    while its entry exists; the cache is emptied when it outgrows ``limit``.
+    """
+    key = tuple(map(id, objects))
+    hit = cache.get(key)
+    if hit is None or any(kept is not given for kept, given in zip(hit[0], objects)):
+        if len(cache) > limit:
+            cache.clear()
+        hit = cache[key] = (objects, build())
+    return hit[1]
+
+
 _SPLIT_MODELS: dict = {}
 
 
 def _split_structure_of(model):
     """:func:`split_structure`, remembered per model object (batches and sweeps share their models)."""
-    hit = _SPLIT_MODELS.get(id(model))
-    if hit is None or hit[0] is not model:
-        if len(_SPLIT_MODELS) > 1024:
-            _SPLIT_MODELS.clear()
-        hit = _SPLIT_MODELS[id(model)] = (model, split_structure(model))
-    return hit[1]
+    return _memo_by_identity(_SPLIT_MODELS, (model,), lambda: split_structure(model))
 
 
 def split_parts(plant, controller):
