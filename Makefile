@@ -1,20 +1,32 @@
 # Two commands do all set-up on a fresh machine: `make run` and `make test`.
-# Both bootstrap .venv (Python 3.11, pinned versions from pyproject.toml) first.
+# Both bootstrap .venv (Python 3.11) from requirements.lock, the exact versions CI tests;
+# pyproject.toml states the compatible ranges a user's environment may bring instead.
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 EXTRAS ?= test,report,oracle,sweep,bench
 
-.PHONY: run test test-all bench venv clean
+.PHONY: run test test-all bench venv lock clean
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==25.3
-	$(PY) -m pip install --quiet -e ".[$(EXTRAS)]"
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
+
+# Re-resolve the ranges of pyproject.toml (with every extra) in a scratch environment and write
+# the exact versions to requirements.lock; run the full suite before committing a new lock.
+lock:
+	rm -rf build/lock-venv && $(PYTHON) -m venv build/lock-venv
+	build/lock-venv/bin/python -m pip install --quiet --upgrade pip==25.3
+	build/lock-venv/bin/python -m pip install --quiet ".[$(EXTRAS)]"
+	{ echo "# Exact versions installed by make (regenerate with make lock)."; \
+	  build/lock-venv/bin/python -m pip freeze --exclude robotadapt; } > requirements.lock
+	rm -rf build/lock-venv
 
 run: $(STAMP)
 	$(PY) -m robotadapt.cli run thesis --out out/thesis
