@@ -7,7 +7,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from . import control, reference, sam, sim  # noqa: E402
+from . import control, reference, robots, sam, sim  # noqa: E402
 from .control import (  # noqa: E402
     AdaptationLaw,
     ComputedTorque,
@@ -42,12 +42,15 @@ from .model import (  # noqa: E402
     AbstractModel,
     Chain,
     ConstrainedModel,
+    JointLimits,
     Link,
     LinearParameterModel,
     body_from_inertial_vector,
     inertial_parameters,
     inertial_vector,
+    load_urdf,
 )
+from .robots import list_robots, robot  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -77,5 +80,5 @@ __all__ = [
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
     "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
     "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
-    "rnea", "sam", "solve_spd", *_LAZY,
+    "rnea", "sam", "solve_spd", "JointLimits", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
 ]

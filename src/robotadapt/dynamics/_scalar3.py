@@ -77,3 +77,19 @@ def dh_rotation_translation(alpha, a, theta, d, sin, cos):
     )
     origin = (a, -sa * d, ca * d)
     return rotation, origin
+
+
+def axis_rotation(axis, angle, sin, cos):
+    """Rotation by ``angle`` about the unit vector ``axis`` (Rodrigues' formula).
+
+    ``R = cos(angle) E + sin(angle) [axis]x + (1 - cos(angle)) axis axis^T``; ``axis`` is a
+    3-tuple of scalars of unit length, ``angle`` a scalar (rad).
+    """
+    c, s = cos(angle), sin(angle)
+    versine = 1.0 - c
+    x, y, z = axis
+    return (
+        (c + versine * x * x, versine * x * y - s * z, versine * x * z + s * y),
+        (versine * y * x + s * z, c + versine * y * y, versine * y * z - s * x),
+        (versine * z * x - s * y, versine * z * y + s * x, c + versine * z * z),
+    )

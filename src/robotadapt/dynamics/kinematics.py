@@ -1,4 +1,4 @@
-"""Forward kinematics and geometric Jacobians of modified-DH chains."""
+"""Forward kinematics and geometric Jacobians of serial chains (DH rows or general placements)."""
 
 from __future__ import annotations
 
@@ -7,18 +7,19 @@ import jax.numpy as jnp
 from ..errors import ModelError
 from . import _scalar3 as v3
 from ._coordinates import as_coordinates
-from .rnea import chain_dh_rows, link_transforms
+from .rnea import chain_geometries, joint_axis, link_transforms
 
 
-def frame_poses(joint_kinds, dh_rows, q, sin, cos):
+def frame_poses(joint_kinds, geometries, q, sin, cos):
     """Rotation and origin of every frame {1..n} in the base frame, on scalars.
 
-    Returns a list of ``(R_0_i, p_0_i)`` as tuples, in link order; used by both the numeric
-    and the symbolic kinematics.
+    ``geometries`` holds each link's DH row ``(a, alpha, d, theta)`` or its
+    :class:`~robotadapt.dynamics.rnea.Placement`. Returns a list of ``(R_0_i, p_0_i)`` as
+    tuples, in link order; used by both the numeric and the symbolic kinematics.
     """
     rotation, origin = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), v3.ZERO3
     poses = []
-    for local_rotation, local_origin in link_transforms(joint_kinds, dh_rows, q, sin, cos):
+    for local_rotation, local_origin in link_transforms(joint_kinds, geometries, q, sin, cos):
         origin = v3.add(origin, v3.matvec(rotation, local_origin))
         rotation = v3.matmul(rotation, local_rotation)
         poses.append((rotation, origin))
@@ -51,13 +52,13 @@ def forward_kinematics(chain, q):
     --------
     >>> import robotadapt as ra
     >>> T = ra.forward_kinematics(ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE, L2=1.372), [0.0, 1.5])
-    >>> [round(float(v), 3) for v in T[-1, :3, 3]]   # eq 2.5: (d2 c1, d2 s1, -L2)
+    >>> [round(float(v), 3) + 0.0 for v in T[-1, :3, 3]]   # eq 2.5 (+ 0.0: no -0.0): (d2 c1, d2 s1, -L2)
     [1.5, 0.0, -1.372]
     """
     q = as_coordinates(q, chain.n_dof, "q")
     batch = q.shape[:-1]
     poses = frame_poses(
-        chain.joint_kinds, chain_dh_rows(chain), [q[..., i] for i in range(chain.n_dof)], jnp.sin, jnp.cos
+        chain.joint_kinds, chain_geometries(chain), [q[..., i] for i in range(chain.n_dof)], jnp.sin, jnp.cos
     )
     identity = (((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), v3.ZERO3)
     return jnp.stack([_homogeneous(r, p, batch) for r, p in [identity, *poses]], axis=-3)
@@ -89,10 +90,12 @@ def geometric_jacobian(chain, q, frame: int = -1, point=(0.0, 0.0, 0.0)):
     transforms = forward_kinematics(chain, q)
     target = transforms[..., index, :3, :3] @ jnp.asarray(point, dtype=float) + transforms[..., index, :3, 3]
     columns = []
-    for link_index, kind in enumerate(chain.joint_kinds):
+    for link_index, (kind, link) in enumerate(zip(chain.joint_kinds, chain.links)):
         if kind == "fixed":
             continue
-        axis = transforms[..., link_index + 1, :3, 2]
+        # The joint axis in base coordinates: the frame's rotation times the axis in the link frame.
+        local_axis = jnp.asarray(joint_axis(link.geometry), dtype=float)
+        axis = transforms[..., link_index + 1, :3, :3] @ local_axis
         if link_index + 1 > index:  # joints beyond the frame do not move it
             columns.append(jnp.zeros(q.shape[:-1] + (6,)))
         elif kind == "revolute":
@@ -123,7 +126,7 @@ def end_effector_position(model, q):
     --------
     >>> import robotadapt as ra
     >>> p = end_effector_position(ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE), [0.0, 1.2])
-    >>> [round(float(v), 6) for v in p]   # (x cos theta1, x sin theta1, -Z)
+    >>> [round(float(v), 6) + 0.0 for v in p]   # (x cos theta1, x sin theta1, -Z)
     [1.2, 0.0, -1.372]
     """
     from ..model.chain import Chain

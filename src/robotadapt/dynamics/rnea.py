@@ -1,10 +1,19 @@
-"""Recursive Newton-Euler inverse dynamics for modified-DH chains.
+"""Recursive Newton-Euler inverse dynamics for serial chains.
 
 Craig's outward/inward recursion (Introduction to Robotics, eqs 6.45-6.53), which is what
 the thesis's eqs 2.2-2.4 intend once their index typos are fixed (see
 ``docs/thesis-notes.md`` errata 1-3): velocities use frame {i+1}'s own angular velocity,
-a prismatic joint's generalized force is ``f . z`` rather than ``n . z``, and gravity enters
-as a base acceleration ``dv_0 = -g``.
+a prismatic joint's generalized force is ``f . axis`` rather than ``n . axis``, and gravity
+enters as a base acceleration ``dv_0 = -g``.
+
+Each link is placed on its parent by one of two geometries, both handled by the same
+recursion:
+
+* a modified-DH row ``(a, alpha, d, theta)``: ``RotX(alpha) TransX(a) RotZ(theta) TransZ(d)``,
+  the joint moving about / along the new frame's ``z`` axis (Craig eq 3.6);
+* a :class:`Placement` ``(rotation, translation, axis)``: a fixed transform (URDF's
+  ``<origin xyz rpy>``) followed by a rotation about, or a translation along, the unit
+  ``axis`` given in the link's own frame (URDF's ``<axis>``).
 
 The body terms are written in the standard inertial parameters ``pi`` (mass, first moment
 ``h = m c`` and inertia ``I_o`` about the frame origin), in which they are linear::
@@ -17,6 +26,8 @@ so the regressor is the exact Jacobian of this same function with respect to ``p
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import jax.numpy as jnp
 
 from . import _scalar3 as v3
@@ -25,23 +36,66 @@ from ._coordinates import as_coordinates, stack_last
 _JOINT_AXIS = (0.0, 0.0, 1.0)
 
 
-def link_transforms(joint_kinds, dh_rows, q, sin, cos):
+class Placement(NamedTuple):
+    """A link's placement on its parent by a fixed transform, then a joint motion about an axis.
+
+    The link frame is ``T = [rotation, translation] Motion(q)``, with ``Motion(q)`` a rotation
+    by ``q`` about ``axis`` (revolute), a translation by ``q`` along it (prismatic) or the
+    identity (fixed), so ``axis`` has the same coordinates in the parent's joint frame and in
+    the link frame.
+
+    Attributes
+    ----------
+    rotation : 3x3 tuple of scalars
+        The fixed rotation, the new frame's axes as columns in the parent frame.
+    translation : 3-tuple of scalars
+        The new frame's origin in the parent frame (m).
+    axis : 3-tuple of scalars or None
+        Unit joint axis in the link frame; ``None`` for a fixed link.
+    """
+
+    rotation: tuple
+    translation: tuple
+    axis: tuple | None
+
+
+def joint_axis(geometry):
+    """The joint axis in the link frame: ``z`` for a DH row, the placement's axis otherwise."""
+    if isinstance(geometry, Placement):
+        return geometry.axis
+    return _JOINT_AXIS
+
+
+def link_transforms(joint_kinds, geometries, q, sin, cos):
     """Rotation and origin of every frame {i} in frame {i-1}, for joint values ``q``.
 
     Parameters
     ----------
     joint_kinds : sequence of str
         Kind of each link.
-    dh_rows : sequence of (a, alpha, d, theta)
-        Each link's DH constants (scalars).
+    geometries : sequence of (a, alpha, d, theta) or Placement
+        Each link's DH constants (scalars) or its :class:`Placement`.
     q : sequence of scalars
         One value per non-fixed link.
     sin, cos : callable
         Trigonometric functions of the scalar type (``jnp`` or ``sympy``).
+
+    Returns
+    -------
+    list of (3x3 tuple, 3-tuple)
     """
     transforms = []
     coordinate = iter(q)
-    for kind, (a, alpha, d, theta) in zip(joint_kinds, dh_rows):
+    for kind, geometry in zip(joint_kinds, geometries):
+        if isinstance(geometry, Placement):
+            rotation, origin = geometry.rotation, tuple(geometry.translation)
+            if kind == "revolute":
+                rotation = v3.matmul(rotation, v3.axis_rotation(geometry.axis, next(coordinate), sin, cos))
+            elif kind == "prismatic":
+                origin = v3.add(origin, v3.matvec(rotation, v3.scale(next(coordinate), geometry.axis)))
+            transforms.append((rotation, origin))
+            continue
+        a, alpha, d, theta = geometry
         if kind == "revolute":
             theta = theta + next(coordinate)
         elif kind == "prismatic":
@@ -50,8 +104,13 @@ def link_transforms(joint_kinds, dh_rows, q, sin, cos):
     return transforms
 
 
-def newton_euler(joint_kinds, dh_rows, link_parameters, q, qd, qdd, base_acceleration, sin, cos):
-    """Generalized forces of a modified-DH chain by recursive Newton-Euler, on scalars.
+def _along(vector, axis):
+    """``vector . axis``; the ``z`` component itself for the DH axis (no arithmetic on constants)."""
+    return vector[2] if axis is _JOINT_AXIS else v3.dot(vector, axis)
+
+
+def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acceleration, sin, cos):
+    """Generalized forces of a serial chain by recursive Newton-Euler, on scalars.
 
     This is the single implementation behind :func:`rnea`, the mass matrix, the Coriolis
     and gravity vectors, the regressor and the symbolic equations: scalars may be floats,
@@ -61,8 +120,8 @@ def newton_euler(joint_kinds, dh_rows, link_parameters, q, qd, qdd, base_acceler
     ----------
     joint_kinds : sequence of {"revolute", "prismatic", "fixed"}
         Kind of each link.
-    dh_rows : sequence of (a, alpha, d, theta)
-        Each link's DH constants.
+    geometries : sequence of (a, alpha, d, theta) or Placement
+        Each link's modified-DH constants, or its general :class:`Placement`.
     link_parameters : sequence of 10-tuples
         Each link's standard inertial parameters ``(m, hx, hy, hz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz)``.
     q, qd, qdd : sequence of scalars
@@ -75,14 +134,15 @@ def newton_euler(joint_kinds, dh_rows, link_parameters, q, qd, qdd, base_acceler
     Returns
     -------
     list of scalars
-        One generalized force per non-fixed link: ``n . z`` (N m) for a revolute joint,
-        ``f . z`` (N) for a prismatic one.
+        One generalized force per non-fixed link: ``n . axis`` (N m) for a revolute joint,
+        ``f . axis`` (N) for a prismatic one.
     """
-    transforms = link_transforms(joint_kinds, dh_rows, q, sin, cos)
+    transforms = link_transforms(joint_kinds, geometries, q, sin, cos)
+    axes = [joint_axis(geometry) for geometry in geometries]
     rates = iter(zip(qd, qdd))
     omega, omega_dot, accel = v3.ZERO3, v3.ZERO3, tuple(base_acceleration)
     link_wrenches = []
-    for kind, (rotation, origin), pi in zip(joint_kinds, transforms, link_parameters):
+    for kind, (rotation, origin), axis, pi in zip(joint_kinds, transforms, axes, link_parameters):
         # Outward: frame {i+1}'s motion from frame {i}'s (Craig 6.45-6.47, 6.49-6.51).
         accel = v3.matTvec(
             rotation,
@@ -92,13 +152,13 @@ def newton_euler(joint_kinds, dh_rows, link_parameters, q, qd, qdd, base_acceler
         omega_dot = v3.matTvec(rotation, omega_dot)
         if kind == "revolute":
             rate, rate_dot = next(rates)
-            omega_dot = v3.add(v3.add(omega_dot, v3.cross(omega, v3.scale(rate, _JOINT_AXIS))),
-                               v3.scale(rate_dot, _JOINT_AXIS))
-            omega = v3.add(omega, v3.scale(rate, _JOINT_AXIS))
+            omega_dot = v3.add(v3.add(omega_dot, v3.cross(omega, v3.scale(rate, axis))),
+                               v3.scale(rate_dot, axis))
+            omega = v3.add(omega, v3.scale(rate, axis))
         elif kind == "prismatic":
             rate, rate_dot = next(rates)
-            accel = v3.add(v3.add(accel, v3.cross(v3.scale(2.0, omega), v3.scale(rate, _JOINT_AXIS))),
-                           v3.scale(rate_dot, _JOINT_AXIS))
+            accel = v3.add(v3.add(accel, v3.cross(v3.scale(2.0, omega), v3.scale(rate, axis))),
+                           v3.scale(rate_dot, axis))
         mass, first_moment = pi[0], (pi[1], pi[2], pi[3])
         xx, xy, yy, xz, yz, zz = pi[4:10]
         inertia = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
@@ -126,15 +186,15 @@ def newton_euler(joint_kinds, dh_rows, link_parameters, q, qd, qdd, base_acceler
         f_next = v3.add(force, f_child)
         n_next = v3.add(moment, n_child)
         if joint_kinds[index] == "revolute":
-            forces.append(n_next[2])
+            forces.append(_along(n_next, axes[index]))
         elif joint_kinds[index] == "prismatic":
-            forces.append(f_next[2])
+            forces.append(_along(f_next, axes[index]))
     return forces[::-1]
 
 
-def chain_dh_rows(chain):
-    """The ``(a, alpha, d, theta)`` constants of every link of ``chain``."""
-    return [(link.a, link.alpha, link.d, link.theta) for link in chain.links]
+def chain_geometries(chain):
+    """Every link's geometry for :func:`newton_euler`: its DH row or its :class:`Placement`."""
+    return [link.geometry for link in chain.links]
 
 
 def rnea_with_parameters(chain, params, q, qd, qdd, *, gravity: bool = True):
@@ -143,7 +203,7 @@ def rnea_with_parameters(chain, params, q, qd, qdd, *, gravity: bool = True):
     Parameters
     ----------
     chain : Chain
-        Supplies the structure, DH constants and gravity.
+        Supplies the structure, link geometry and gravity.
     params : array_like, shape (10 * n_links,)
         Standard inertial parameters, link by link (see :func:`robotadapt.inertial_parameters`).
     q, qd, qdd : array_like, shape (..., n_dof)
@@ -169,7 +229,7 @@ def rnea_with_parameters(chain, params, q, qd, qdd, *, gravity: bool = True):
     base_acceleration = tuple(-chain.gravity[k] for k in range(3)) if gravity else v3.ZERO3
     forces = newton_euler(
         chain.joint_kinds,
-        chain_dh_rows(chain),
+        chain_geometries(chain),
         link_parameters,
         [q[..., i] for i in range(n)],
         [qd[..., i] for i in range(n)],

@@ -357,6 +357,12 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
     """
     if not isinstance(chain, Chain):
         raise ModelError(f"symbolic_chain needs a robotadapt.Chain, got {type(chain).__name__}")
+    placed = [link.name or str(index + 1) for index, link in enumerate(chain.links) if not link.is_dh]
+    if placed:
+        raise ModelError(
+            f"links {placed} are placed by general transforms (e.g. from a URDF); symbolic derivation "
+            f"supports DH links only: describe the arm by a DH table (robotadapt.Chain.from_dh)"
+        )
     constants = _named_constants(chain)
     if isinstance(parameters, str):
         if parameters == "numeric":

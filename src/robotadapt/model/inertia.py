@@ -93,6 +93,76 @@ def standard_parameters(mass, com, inertia) -> tuple:
     return (mass, *first_moment, origin[0][0], origin[0][1], origin[1][1], origin[0][2], origin[1][2], origin[2][2])
 
 
+def transform_body(rotation, translation, mass, com, inertia):
+    """A body's data in another frame: the frame where a point ``x`` of the old one is ``R x + p``.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3)
+        ``R``, the old frame's axes as columns in the new frame.
+    translation : array_like, shape (3,)
+        ``p``, the old frame's origin in the new frame (m).
+    mass : float
+        kg (unchanged).
+    com : array_like, shape (3,)
+        COM in the old frame (m).
+    inertia : array_like, shape (3, 3)
+        Inertia about the COM in the old frame's axes (kg m^2).
+
+    Returns
+    -------
+    mass : float
+    com : numpy.ndarray, shape (3,)
+        ``R c + p``.
+    inertia : numpy.ndarray, shape (3, 3)
+        ``R I R^T``, still about the COM.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> quarter_turn = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    >>> m, c, i = transform_body(quarter_turn, [1.0, 0, 0], 2.0, [0.5, 0, 0], np.diag([0.1, 0.2, 0.3]))
+    >>> c.tolist(), np.diag(i).tolist()
+    ([1.0, 0.5, 0.0], [0.2, 0.1, 0.3])
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    com = rotation @ np.asarray(com, dtype=float) + np.asarray(translation, dtype=float)
+    inertia = rotation @ np.asarray(inertia, dtype=float) @ rotation.T
+    return float(mass), com, 0.5 * (inertia + inertia.T)
+
+
+def combine_bodies(bodies):
+    """One rigid body equivalent to several rigidly joined ones, all given in one frame.
+
+    Parameters
+    ----------
+    bodies : sequence of (mass, com, inertia)
+        kg, m, kg m^2 about each body's own COM, all in the same frame's axes.
+
+    Returns
+    -------
+    (mass, com, inertia)
+        The total mass, the combined COM and the inertia about it: the sum of the bodies'
+        standard parameter vectors (:func:`standard_parameters`, the parallel-axis theorem)
+        read back by :func:`body_from_inertial_vector`. Massless bodies only add their
+        inertia (a massless result has its COM at the origin).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m, c, i = combine_bodies([(1.0, [1.0, 0, 0], np.zeros((3, 3))), (1.0, [-1.0, 0, 0], np.zeros((3, 3)))])
+    >>> m, c.tolist(), np.diag(i).tolist()
+    (2.0, [0.0, 0.0, 0.0], [0.0, 2.0, 2.0])
+    """
+    total = np.zeros(10)
+    for mass, com, inertia in bodies:
+        rows = tuple(map(tuple, np.asarray(inertia, dtype=float)))
+        total += np.array(standard_parameters(float(mass), tuple(np.asarray(com, dtype=float)), rows), dtype=float)
+    if total[0] <= 0.0:
+        return 0.0, np.zeros(3), np.asarray(inertia_matrix(total), dtype=float)
+    return body_from_inertial_vector(total)
+
+
 def body_from_inertial_vector(pi):
     """Inverse of :func:`inertial_vector`: ``(mass, com, inertia about the COM)``.
 
@@ -122,11 +192,12 @@ def inertia_matrix(pi):
     return jnp.stack([jnp.stack(r, axis=-1) for r in rows], axis=-2)
 
 
-def check_inertia(inertia, *, what, tolerance=1e-9):
+def check_inertia(inertia, *, what, tolerance=1e-9, triangle=True):
     """Raise :class:`ModelError` unless ``inertia`` is a physical 3x3 inertia tensor.
 
     A physical tensor is symmetric, positive semidefinite and its principal moments obey
-    the triangle inequality ``I1 + I2 >= I3``. ``what`` names the body in the message.
+    the triangle inequality ``I1 + I2 >= I3`` (checked only if ``triangle``; some published
+    lumped models, e.g. the Puma 560's, break it). ``what`` names the body in the message.
     """
     inertia = np.asarray(inertia, dtype=float)
     if inertia.shape != (3, 3):
@@ -142,8 +213,9 @@ def check_inertia(inertia, *, what, tolerance=1e-9):
             f"{what}: inertia must be positive semidefinite, got principal moments "
             f"{moments.tolist()} kg m^2"
         )
-    if moments[0] + moments[1] < moments[2] - tolerance * scale:
+    if triangle and moments[0] + moments[1] < moments[2] - tolerance * scale:
         raise ModelError(
             f"{what}: principal moments {moments.tolist()} kg m^2 break the triangle "
-            f"inequality I1 + I2 >= I3, so no mass distribution has them"
+            f"inequality I1 + I2 >= I3, so no mass distribution has them (pass physical=False to the "
+            f"Link to accept a published lumped model that breaks it)"
         )
