@@ -10,6 +10,8 @@ thesis reach no fallback at all.
 
 from __future__ import annotations
 
+import contextlib
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -18,6 +20,21 @@ import pytest
 import robotadapt as ra
 from robotadapt.control.base import Measurement, Setpoint
 from robotadapt.sim import scalarize as scalarize_module
+
+
+@contextlib.contextmanager
+def _recorded_fallbacks():
+    """Names of the primitives scalarize binds on whole arrays while the block runs."""
+    names = []
+    original = scalarize_module._fallback
+
+    def recording(eqn, operands):
+        names.append(eqn.primitive.name)
+        return original(eqn, operands)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(scalarize_module, "_fallback", recording)
+        yield names
 
 
 def _scalarised(fn):
@@ -75,15 +92,7 @@ def test_reductions_and_structure_are_scalarised():
     for name, fn in operations.items():
         names = _primitive_names(fn, x)
         assert name in names, f"{name!r} traced as {sorted(names)}: update scalarize's rules"
-    fallbacks = []
-    original = scalarize_module._fallback
-
-    def recording(eqn, operands):
-        fallbacks.append(eqn.primitive.name)
-        return original(eqn, operands)
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(scalarize_module, "_fallback", recording)
+    with _recorded_fallbacks() as fallbacks:
         for name, fn in operations.items():
             np.testing.assert_allclose(_scalarised(fn)(x), fn(x), rtol=0, atol=1e-15)
     assert fallbacks == []
@@ -104,15 +113,7 @@ def test_thesis_plant_and_controller_reach_no_fallback():
     def control_step(q, qd):
         return controller(0.0, Measurement(q, qd, jnp.zeros(2)), setpoint, state, 1e-3)
 
-    fallbacks = []
-    original = scalarize_module._fallback
-
-    def recording(eqn, operands):
-        fallbacks.append(eqn.primitive.name)
-        return original(eqn, operands)
-
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(scalarize_module, "_fallback", recording)
+    with _recorded_fallbacks() as fallbacks:
         plant_result = _scalarised(plant_step)(q, qd, tau)
         control_result = _scalarised(control_step)(q, qd)
     assert fallbacks == [], f"primitives without a scalar rule: {sorted(set(fallbacks))}"
