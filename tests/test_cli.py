@@ -103,19 +103,15 @@ def test_malformed_file_exits_2(capsys, tmp_path):
 
 
 def test_help_explains_every_option(capsys):
-    with pytest.raises(SystemExit) as exit_:
-        cli.main(["run", "--help"])
-    assert exit_.value.code == 0
+    assert cli.main(["run", "--help"]) == 0
     text = capsys.readouterr().out
     for option in ("--out", "--duration", "--set", "--no-report", "--no-progress", "--quiet", "SCENARIO"):
         assert option in text
     for command in ("show", "list"):
-        with pytest.raises(SystemExit):
-            cli.main([command, "--help"])
+        assert cli.main([command, "--help"]) == 0
         assert "usage: robotadapt " + command in capsys.readouterr().out
-    with pytest.raises(SystemExit) as exit_:
-        cli.main(["run", "thesis"])  # --out is required
-    assert exit_.value.code == 2
+    assert cli.main(["run", "thesis"]) == 2  # --out is required
+    assert "the following arguments are required: --out" in capsys.readouterr().err
 
 
 def test_run_writes_results_and_draws_progress(capsys, tiny, tmp_path):

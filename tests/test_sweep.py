@@ -160,7 +160,8 @@ def test_sweep_head_errors(base_file, tmp_path):
     with pytest.raises(ConfigError, match=r"unknown key\(s\) \['chunks'\]"):
         parse_sweep({"sweep": {"base": str(base_file), "chunks": 3}}, "bad.toml")
     with pytest.raises(ConfigError, match=r"\['nope'\] are not controllers of"):
-        plan_sweep(parse_sweep({"sweep": {"base": str(base_file), "controllers": ["nope"]}}, "bad.toml"))
+        plan_sweep(parse_sweep({"sweep": {"base": str(base_file), "controllers": ["nope"]},
+                                "axes": {"events[0].mass": [50.0]}}, "bad.toml"))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -292,4 +293,4 @@ def test_workers_option_starts_a_local_cluster_and_gives_the_local_table(base_fi
     err = capfd.readouterr().err
     assert "Traceback" not in err and "ERROR" not in err, err
     assert cli.main(["sweep", path, "--out", str(tmp_path / "other"), "--workers", "0"]) == 2
-    assert "--workers must be at least 1, got 0" in capfd.readouterr().err
+    assert "argument --workers: expected an integer >= 1, got 0" in capfd.readouterr().err

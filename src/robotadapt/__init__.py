@@ -36,7 +36,15 @@ from .dynamics import (  # noqa: E402
 from .errors import ConfigError, ModelError, RobotadaptError, SimulationError  # noqa: E402
 from .model.augmented import AugmentedModel, BasisTerm  # noqa: E402
 from .reference import Trajectory  # noqa: E402
-from .sim import MeasurementNoise, ParameterSchedule, SimulationResult, payload_schedule, simulate  # noqa: E402
+from .sim import (  # noqa: E402
+    MeasurementNoise,
+    ParameterSchedule,
+    SimulationResult,
+    Status,
+    Workspace,
+    payload_schedule,
+    simulate,
+)
 from .model import (  # noqa: E402
     AbstractConstraint,
     AbstractModel,
@@ -56,6 +64,7 @@ __version__ = "0.1.0"
 
 _LAZY = {
     "derive_equations": ("robotadapt.dynamics.symbolic", "derive"),
+    "derive_robot": ("robotadapt.dynamics.symbolic", "derive_robot"),
     "SymbolicEquations": ("robotadapt.dynamics.symbolic", "SymbolicEquations"),
     "SymbolicChain": ("robotadapt.dynamics.symbolic", "SymbolicChain"),
     "symbolic_chain": ("robotadapt.dynamics.symbolic", "symbolic_chain"),
@@ -80,5 +89,5 @@ __all__ = [
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
     "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
     "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
-    "rnea", "sam", "solve_spd", "JointLimits", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
+    "rnea", "sam", "solve_spd", "JointLimits", "Status", "Workspace", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
 ]

@@ -1,4 +1,10 @@
-"""Atomic file output: a failed write never leaves a file that looks complete."""
+"""Atomic file output: a failed write never leaves a file that looks complete.
+
+A file is written to a hidden temporary ``.<name>.<random>.partial`` beside it and renamed
+into place. A process killed outright (SIGKILL, power loss) can leave such a temporary
+behind; :func:`remove_partials` deletes them (``robotadapt run`` does so at the start of the
+next run into the directory).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +12,9 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
+
+PARTIAL_SUFFIX = ".partial"
+"""Suffix of the hidden temporaries of :func:`atomic_path` (``.<name>.<random>.partial``)."""
 
 
 @contextlib.contextmanager
@@ -23,7 +32,7 @@ def atomic_path(path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    descriptor, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=PARTIAL_SUFFIX, dir=path.parent)
     os.close(descriptor)
     temporary = Path(temporary)
     try:
@@ -41,3 +50,28 @@ def write_text_atomic(path, text: str) -> None:
     """Write ``text`` to ``path`` atomically (UTF-8)."""
     with atomic_path(path) as temporary:
         temporary.write_text(text, encoding="utf-8")
+
+
+def remove_partials(directory) -> list[Path]:
+    """Delete the temporaries :func:`atomic_path` left in ``directory`` (not its subdirectories).
+
+    Only hidden regular files named ``.<name>.<random>.partial`` go; returns them.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> _ = (folder / ".metrics.json.k2j4x9_a.partial").write_text("{")
+    >>> _ = (folder / "notes.partial").write_text("mine")
+    >>> [p.name for p in remove_partials(folder)], sorted(p.name for p in folder.iterdir())
+    (['.metrics.json.k2j4x9_a.partial'], ['notes.partial'])
+    """
+    directory = Path(directory)
+    if not directory.is_dir():
+        return []
+    removed = []
+    for path in sorted(directory.glob(f".*{PARTIAL_SUFFIX}")):
+        if path.name.count(".") >= 3 and path.is_file() and not path.is_symlink():
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    return removed

@@ -20,6 +20,7 @@ parameters of every function.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from types import MappingProxyType
 
@@ -221,17 +222,37 @@ class FixedHeightConstraint(AbstractConstraint):
         cos_elbow = self._cos_elbow(q[..., 1])
         return jnp.sqrt(jnp.clip(1.0 - cos_elbow**2, 0.0, None)) - self.singularity_tolerance
 
+    def x_range(self) -> tuple[float, float]:
+        """``(x_min, x_max)`` (m): the ``|x|`` at depth ``Z`` where ``|sin theta3|`` is at least the tolerance.
+
+        Examples
+        --------
+        >>> c = FixedHeightConstraint(L1=1.0, L2=1.0, Z=1.0)
+        >>> [round(v, 4) for v in c.x_range()]
+        [0.0, 1.7313]
+        """
+        cos_limit = math.sqrt(1.0 - self.singularity_tolerance**2)
+        squares = [self.L1**2 + self.L2**2 + sign * 2.0 * self.L1 * self.L2 * cos_limit - self.Z**2
+                   for sign in (-1.0, 1.0)]
+        return math.sqrt(max(squares[0], 0.0)), math.sqrt(max(squares[1], 0.0))
+
     def check(self, q) -> None:
         x = np.asarray(q, dtype=float)[..., 1]
         reach = self.L1 + self.L2
         span = np.sqrt(x**2 + self.Z**2)
         cos_elbow = np.asarray(self._cos_elbow(x))
+        low, high = self.x_range()
+        usable = (f"keep {low:.4g} m <= |x| <= {high:.4g} m (the reachable range with |sin theta3| >= "
+                  f"{self.singularity_tolerance})")
+        if np.any(~np.isfinite(x)):
+            bad = float(np.ravel(x)[np.argmax(~np.isfinite(np.ravel(x)))])
+            raise ModelError(f"x = {bad!r} m is not a finite reach; {usable}")
         if np.any(np.abs(cos_elbow) >= 1.0):
             bad = float(np.ravel(x)[np.argmax(np.ravel(np.abs(cos_elbow)))])
             raise ModelError(
                 f"x = {bad!r} m is unreachable: the hand would be S = {float(np.sqrt(bad**2 + self.Z**2)):.4f} m "
                 f"from the shoulder, but the arm reaches only between |L1 - L2| = {abs(self.L1 - self.L2)} m "
-                f"and L1 + L2 = {reach} m at depth Z = {self.Z} m"
+                f"and L1 + L2 = {reach} m at depth Z = {self.Z} m; {usable}"
             )
         sin_elbow = np.sqrt(1.0 - cos_elbow**2)
         if np.any(sin_elbow < self.singularity_tolerance):
@@ -239,7 +260,8 @@ class FixedHeightConstraint(AbstractConstraint):
             raise ModelError(
                 f"x = {float(np.ravel(x)[index])!r} m (S = {float(np.ravel(span)[index]):.4f} m) is within the "
                 f"singularity tolerance of the stretched arm: |sin theta3| = {float(np.ravel(sin_elbow)[index]):.4f} "
-                f"< {self.singularity_tolerance}; keep x where the elbow is bent (or lower singularity_tolerance)"
+                f"< {self.singularity_tolerance}; keep x where the elbow is bent, {low:.4g} m <= |x| <= "
+                f"{high:.4g} m (or lower singularity_tolerance)"
             )
 
 

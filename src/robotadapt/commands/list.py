@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..config import builtin_names, load
 from ..config.schema import Suite
+from . import _exit
 
 
 def register(subparsers) -> None:
@@ -30,8 +31,8 @@ def run(args) -> int:
     names = builtin_names()
     if args.names:
         print("\n".join(names))
-        return 0
+        return _exit.OK
     width = max(len(name) for name in names)
     for name in names:
         print(f"{name:<{width}}  {_summary(load(name))}")
-    return 0
+    return _exit.OK

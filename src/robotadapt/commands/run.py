@@ -3,9 +3,11 @@
 ``SCENARIO`` is a built-in name (``robotadapt list``) or a TOML file (``docs/scenarios.md``).
 Into ``DIR`` go the resolved scenario (``scenario.toml``), the time series of every run
 (``timeseries/<scenario>/<run>.csv`` and ``.nc``), the report (``report.html``,
-``report.md``, ``figures/``) and, written last, ``metrics.json``. Exit status: 0 when every
-run completed, 1 when a simulation failed (its reason is on stderr and in
-``metrics.json``), 2 for an invalid scenario or any other error.
+``report.md``, ``figures/``) and, written last, ``metrics.json``. What an earlier run wrote
+into ``DIR`` is removed first; other files stay. Exit status (``docs/errors.md``): 0 when
+every run completed, 1 when a simulation failed (its reason is on stderr and in
+``metrics.json``), 2 for bad input (an invalid scenario or option, an output directory that
+cannot be written), 3 for an internal error, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -16,9 +18,7 @@ from pathlib import Path
 
 from ..config import load, parse_override
 from ..errors import ConfigError
-
-EXIT_RUN_FAILED = 1
-EXIT_ERROR = 2
+from . import _exit
 
 
 def add_override_options(parser) -> None:
@@ -50,7 +50,8 @@ def register(subparsers) -> None:
     parser.add_argument("scenario", metavar="SCENARIO",
                         help="a built-in scenario or suite name (see `robotadapt list`), or a path to a TOML file")
     parser.add_argument("--out", required=True, metavar="DIR",
-                        help="output directory (created if missing; an old metrics.json there is removed first)")
+                        help="output directory (created if missing; the files an earlier run wrote there are "
+                             "removed first, other files stay)")
     add_override_options(parser)
     parser.add_argument("--no-report", dest="report", action="store_const", const=False, default=None,
                         help="skip the figures and report.html/report.md (faster); metrics and time series are "
@@ -104,10 +105,10 @@ def run(args) -> int:
         for failure in summary.failures:
             print(f"robotadapt run: error: run failed: {failure}", file=sys.stderr)
         print(f"robotadapt run: {len(summary.failures)} run(s) failed; see {args.out}/metrics.json", file=sys.stderr)
-        return EXIT_RUN_FAILED
+        return _exit.SIMULATION_FAILED
     if not args.quiet:
         print(f"wrote {len(summary.files)} files to {args.out} (metrics: {args.out}/metrics.json)")
         report = Path(args.out) / "report.html"
-        if report.exists():
+        if report in summary.files:
             print(f"report: {report} (Markdown: {report.with_suffix('.md')})")
-    return 0
+    return _exit.OK

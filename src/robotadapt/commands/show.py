@@ -12,7 +12,7 @@ import json
 import math
 
 from ..config import load, to_toml
-from ..config.schema import Suite
+from . import _exit
 from .run import add_override_options, overrides_of
 
 
@@ -46,4 +46,4 @@ def run(args) -> int:
         print(json.dumps(_strict(config.to_dict()), indent=2, allow_nan=False))
     else:
         print(to_toml(config), end="")
-    return 0
+    return _exit.OK

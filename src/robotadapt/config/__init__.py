@@ -14,12 +14,15 @@ from .loading import (
     BUILTIN_DIR,
     apply_overrides,
     builtin_names,
+    expand,
+    file_kind,
     load,
     loads,
     locate,
     merge,
     parse,
     parse_override,
+    read_toml,
     to_toml,
 )
 from .schema import (
@@ -50,6 +53,6 @@ __all__ = [
     "BUILTIN_DIR", "CONTROLLER_KINDS", "CONTROLLER_MODELS", "PARAMETER_SETS", "PLANT_MODELS", "REFERENCE_KINDS",
     "AdaptationSpec", "AnalysisSpec", "ComparisonSpec", "ControllerSpec", "EventSpec", "GainSpec", "NoiseSpec",
     "OutputSpec", "PlantSpec", "Push", "ReferenceSpec", "Scenario", "SimulationSpec", "Suite", "apply_overrides",
-    "builtin_names", "controller_parameter_names", "load", "loads", "locate", "merge", "parse", "parse_override",
-    "parse_scenario", "to_toml",
+    "builtin_names", "controller_parameter_names", "expand", "file_kind", "load", "loads", "locate", "merge", "parse", "parse_override",
+    "parse_scenario", "read_toml", "to_toml",
 ]

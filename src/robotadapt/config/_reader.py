@@ -14,6 +14,38 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+PORTABLE_NAME = "letters A-Z a-z, digits, '.', '_' and '-' (not first: '.' or '-')"
+"""The characters of a portable file name (POSIX's portable file name character set)."""
+MAX_NAME_LENGTH = 100
+"""Longest name accepted for a name that becomes a file name (characters)."""
+
+
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name a file portably, or ``None`` when it can.
+
+    Portable names use only ASCII letters, digits, ``.``, ``_`` and ``-``, do not start with
+    ``.`` (a hidden file) or ``-`` (read as an option) and have at most
+    :data:`MAX_NAME_LENGTH` characters.
+
+    Examples
+    --------
+    >>> name_problem("case-3_b.v2") is None
+    True
+    >>> name_problem("a:b*?")
+    "character ':' (position 1) is not portable in file names"
+    """
+    if not name:
+        return "it is empty"
+    for position, character in enumerate(name):
+        if not (character.isascii() and (character.isalnum() or character in "._-")):
+            return f"character {character!r} (position {position}) is not portable in file names"
+    if name[0] in ".-":
+        return f"it starts with {name[0]!r} ({'a hidden file' if name[0] == '.' else 'read as an option'})"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"it has {len(name)} characters, more than {MAX_NAME_LENGTH}"
+    return None
+
+
 def describe(value) -> str:
     """A short description of a parsed TOML value for messages."""
     if isinstance(value, Mapping):
@@ -82,12 +114,29 @@ class Reader:
             raise self.error(key, "true or false", value)
         return value
 
-    def integer(self, key: str, default=_MISSING, minimum: int | None = None):
+    def integer(self, key: str, default=_MISSING, minimum: int | None = None, maximum: int | None = None,
+                hint: str = ""):
+        """An integer in ``[minimum, maximum]`` (either bound optional); ``hint`` is added to range errors."""
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(key, "an integer", value)
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"an integer >= {minimum}", value)
+        if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+            if maximum is None:
+                expected = f"an integer >= {minimum}"
+            elif minimum is None:
+                expected = f"an integer <= {maximum}"
+            else:
+                expected = f"an integer in [{minimum}, {maximum}]"
+            raise self.error(key, expected + hint, value)
+        return value
+
+    def name(self, key: str, what: str = "a name"):
+        """A string that names files: :func:`name_problem` must find nothing wrong with it."""
+        value = self.string(key)
+        problem = name_problem(value)
+        if problem is not None:
+            raise ConfigError(f"{self.source}: {self.key_path(key)}: expected {what} of {PORTABLE_NAME} "
+                              f"(it names output files), got {value!r}: {problem}")
         return value
 
     def number(self, key: str, default=_MISSING, *, positive=False, nonnegative=False, finite=True, unit=""):

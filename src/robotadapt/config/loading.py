@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import re
+import stat
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -28,24 +29,111 @@ def builtin_names() -> tuple[str, ...]:
     return tuple(sorted(path.stem for path in BUILTIN_DIR.glob("*.toml")))
 
 
-def _read(path: Path, label: str) -> dict:
+def file_kind(path: Path) -> str | None:
+    """What ``path`` is when it is not a regular file: ``"a directory"``, ``"a character device"``...
+
+    ``None`` for a regular file (or a link to one) and for a path that does not exist.
+
+    Examples
+    --------
+    >>> file_kind(Path("/dev/null")), file_kind(Path("/")), file_kind(Path("/no/such/file"))
+    ('a character device', 'a directory', None)
+    """
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise ConfigError(f"{label}: cannot read the scenario file: {error.strerror or error}") from None
+        mode = path.stat().st_mode
+    except (OSError, ValueError):  # missing, unreadable, or a name with a NUL byte
+        return None
+    for test, kind in ((stat.S_ISREG, None), (stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def read_toml(path, label: str | None = None, what: str = "scenario file") -> dict:
+    """Read and parse one TOML file; every way it can be unreadable is a :class:`ConfigError`.
+
+    The shared reader of scenario, suite and sweep files: a missing file, a directory or
+    device, an unreadable file, bytes that are not UTF-8 (the message gives the byte offset
+    and line), invalid TOML, nesting too deep for the parser and numbers beyond Python's
+    limits each get a message that starts with ``label``.
+
+    Parameters
+    ----------
+    path : path-like
+    label : str, optional
+        How messages name the file (default: the path).
+    what : str
+        What the file is, for messages ("scenario file", "sweep file").
+
+    Returns
+    -------
+    dict
+        The parsed document.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> bad = Path(tempfile.mkdtemp()) / "latin1.toml"
+    >>> _ = bad.write_bytes("name = 'caf\u00e9'".encode("latin-1"))
+    >>> try:
+    ...     read_toml(bad, "latin1.toml")
+    ... except ConfigError as error:
+    ...     print(error)  # doctest: +ELLIPSIS
+    latin1.toml: not UTF-8 text: byte 0xe9 at offset 11 (line 1) ...
+    """
+    path = Path(path)
+    label = str(path) if label is None else label
+    kind = file_kind(path)
+    if kind is not None:
+        raise ConfigError(f"{label}: is {kind}, not a {what}; give the path of a TOML file")
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(f"{label}: no such {what}") from None
+    except (OSError, ValueError) as error:
+        reason = getattr(error, "strerror", None) or error
+        raise ConfigError(f"{label}: cannot read the {what}: {reason}") from None
+    return parse_toml_bytes(raw, label)
+
+
+def parse_toml_bytes(raw: bytes, label: str) -> dict:
+    """Decode ``raw`` as UTF-8 and parse it as TOML; errors are :class:`ConfigError` naming ``label``."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = raw.count(b"\n", 0, error.start) + 1
+        raise ConfigError(f"{label}: not UTF-8 text: byte 0x{raw[error.start]:02x} at offset {error.start} "
+                          f"(line {line}) {error.reason}; a TOML file must be UTF-8: re-save it as UTF-8 "
+                          f"(e.g. iconv -f latin1 -t utf-8), or check that it is the right file") from None
+    return parse_toml_text(text, label)
+
+
+def parse_toml_text(text: str, label: str) -> dict:
+    """Parse TOML ``text``; errors (syntax, nesting depth, number limits) are :class:`ConfigError`."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
+        raise ConfigError(f"{label}: not valid TOML: {error}") from None
+    except RecursionError:
+        raise ConfigError(f"{label}: not valid TOML: arrays or inline tables nested too deeply for the parser "
+                          f"(a scenario needs only a few levels); flatten them") from None
+    except ValueError as error:  # e.g. an integer of more than 4300 digits
         raise ConfigError(f"{label}: not valid TOML: {error}") from None
 
 
 def locate(source) -> tuple[Path, str]:
     """The file of ``source`` (an existing path, or a built-in name) and its label for messages.
 
+    A regular file wins over a built-in of the same name; a built-in name wins over a
+    directory of that name (an output directory named after the scenario).
+
     Raises
     ------
     ConfigError
-        If ``source`` is neither an existing file nor a built-in name.
+        If ``source`` is neither an existing file nor a built-in name, or names a directory,
+        device or other file that is not a regular file.
     """
     path = Path(source)
     if path.is_file():
@@ -53,10 +141,32 @@ def locate(source) -> tuple[Path, str]:
     name = str(source)
     if name in builtin_names():
         return BUILTIN_DIR / f"{name}.toml", f"built-in scenario {name!r}"
+    kind = file_kind(path)
+    if kind is not None:
+        raise ConfigError(f"{name}: is {kind}, not a scenario file; give the path of a TOML file or a built-in name "
+                          f"({', '.join(builtin_names())})")
     if path.suffix == ".toml" or "/" in name or "\\" in name:
         raise ConfigError(f"{name}: no such scenario file")
     raise ConfigError(f"unknown scenario {name!r}: neither a file nor a built-in; the built-ins are "
                       f"{', '.join(builtin_names())} (see `robotadapt list`)")
+
+
+def _locate_from(name: str, directory: Path, referrer: str) -> tuple[Path, str]:
+    """The file named inside another file (``base``, suite members): relative to ``directory``, else a built-in.
+
+    Errors start with ``referrer`` (the referring file and key) and say where the file was
+    looked for.
+    """
+    candidate = directory / name
+    if candidate.is_file():
+        return candidate, str(candidate)
+    try:
+        return locate(name)
+    except ConfigError as error:
+        kind = file_kind(candidate)
+        if kind is not None:
+            raise ConfigError(f"{referrer}: {name!r} is {kind} ({candidate}), not a scenario file") from None
+        raise ConfigError(f"{referrer}: {error} (looked for {candidate})") from None
 
 
 def merge(base: Mapping, override: Mapping) -> dict:
@@ -76,21 +186,25 @@ def merge(base: Mapping, override: Mapping) -> dict:
     return result
 
 
-def _expand(path: Path, label: str, chain: tuple[Path, ...] = ()) -> dict:
+def expand(path: Path, label: str, chain: tuple[Path, ...] = ()) -> dict:
     """The file's data with its ``scenario.base`` (a built-in name or a path relative to it) merged under it."""
     resolved = path.resolve()
     if resolved in chain:
         raise ConfigError(f"{label}: scenario.base forms a cycle through {', '.join(str(p) for p in chain)}")
-    data = _read(path, label)
+    return _resolve(read_toml(path, label), path.parent, label, chain + (resolved,))
+
+
+def _resolve(data: dict, directory: Path, label: str, chain: tuple[Path, ...] = ()) -> dict:
+    """Parsed data with its ``scenario.base`` (looked for in ``directory``, else a built-in) merged under it,
+    then its ``[overrides]`` applied."""
     head = data.get("scenario")
     base = head.get("base") if isinstance(head, Mapping) else None
     if base is not None:
         if not isinstance(base, str):
             raise ConfigError(f"{label}: scenario.base: expected a built-in scenario name or a file path, "
                               f"got {base!r}")
-        candidate = path.parent / base
-        base_path, base_label = (candidate, str(candidate)) if candidate.is_file() else locate(base)
-        data = merge(_expand(base_path, base_label, chain + (resolved,)), data)
+        base_path, base_label = _locate_from(base, directory, f"{label}: scenario.base")
+        data = merge(expand(base_path, base_label, chain), data)
         data["scenario"].pop("base", None)
     return _file_overrides(data, label)
 
@@ -193,7 +307,7 @@ def parse(data: Mapping, source: str = "<data>", overrides: Mapping[str, object]
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: expected a table at the top level")
     if "suite" not in data:
-        return parse_scenario(apply_overrides(data, overrides), source)
+        return parse_scenario(_overridden(data, overrides, source), source)
     root = Reader(data, "", source)
     head = root.table("suite", required=True)
     name = head.string("name")
@@ -205,17 +319,25 @@ def parse(data: Mapping, source: str = "<data>", overrides: Mapping[str, object]
     root.finish()
     scenarios = []
     for index, member in enumerate(members):
-        candidate = (base_dir or Path.cwd()) / member
-        path, label = (candidate, str(candidate)) if candidate.is_file() else locate(member)
-        data = _expand(path, label)
+        where = f"{source}: suite.scenarios[{index}]"
+        path, label = _locate_from(member, base_dir or Path.cwd(), where)
+        data = expand(path, label)
         if "suite" in data:
-            raise ConfigError(f"{source}: suite.scenarios[{index}]: {member!r} is a suite; suites cannot be nested")
-        scenarios.append(parse_scenario(apply_overrides(data, overrides), label))
+            raise ConfigError(f"{where}: {member!r} is a suite; suites cannot be nested")
+        scenarios.append(parse_scenario(_overridden(data, overrides, f"{where} ({label})"), label))
     names = [scenario.name for scenario in scenarios]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise ConfigError(f"{source}: suite.scenarios: scenario names must be unique, {duplicates} repeat")
     return Suite(name=name, description=description, scenarios=tuple(scenarios), source=source)
+
+
+def _overridden(data: Mapping, overrides: Mapping[str, object] | None, where: str) -> dict:
+    """:func:`apply_overrides`, its errors naming ``where`` (the file, or the suite and its member)."""
+    try:
+        return apply_overrides(data, overrides)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: {error}") from None
 
 
 def load(source, overrides: Mapping[str, object] | None = None) -> Scenario | Suite:
@@ -240,21 +362,13 @@ def load(source, overrides: Mapping[str, object] | None = None) -> Scenario | Su
     ['computed_torque', 'computed_torque_augmented', 'adaptive', 'adaptive_augmented']
     """
     path, label = locate(source)
-    return parse(_expand(path, label), label, overrides, base_dir=path.parent)
+    return parse(expand(path, label), label, overrides, base_dir=path.parent)
 
 
 def loads(text: str, source: str = "<string>", overrides: Mapping[str, object] | None = None) -> Scenario | Suite:
-    """:func:`load` from TOML text (``base`` names resolve to built-ins)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{source}: not valid TOML: {error}") from None
-    head = data.get("scenario")
-    if isinstance(head, Mapping) and isinstance(head.get("base"), str):
-        path, label = locate(head["base"])
-        data = merge(_expand(path, label), data)
-        data["scenario"].pop("base", None)
-    return parse(_file_overrides(data, source), source, overrides)
+    """:func:`load` from TOML text (``base`` names resolve to built-ins, or files relative to the working directory)."""
+    data = _resolve(parse_toml_text(text, source), Path.cwd(), source)
+    return parse(data, source, overrides)
 
 
 def to_toml(config: Scenario | Suite) -> str:

@@ -20,6 +20,7 @@ import numpy as np
 from .. import sam
 from ..control.gains import design_pd_gains, require_spr
 from ..errors import ConfigError, ModelError
+from ..sim import limits
 from ..reference import SAM_WORKSPACE, THESIS_FORCE_GAIN, THESIS_PUSHES, THESIS_START, PUSH_SHAPES
 from ._reader import _MISSING, Reader
 
@@ -52,6 +53,8 @@ GAIN_SPEC_KEYS = ("damping_ratio", "settling_time", "natural_frequency", "natura
 SETTLING_RULES = ("envelope", "exact", "simple")
 GRAVITY_PARAMETER = "theta_g"
 N_COORDINATES = 2  # both SAM models are in (theta1, x)
+SEED_MAX = 2**63 - 1
+"""Largest ``noise.seed``: the noise generator's key is made from a signed 64-bit integer."""
 
 
 def controller_parameter_names(model: str) -> tuple[str, ...]:
@@ -73,6 +76,50 @@ def _prefixed(error: Exception, reader: Reader, key: str | None) -> ConfigError:
 
 def _floats(values) -> list:
     return [float(v) for v in values]
+
+
+# ------------------------------------------------------------------------------------------
+# resource limits
+
+# The limits themselves (environment variables, defaults, per-run estimate) are the simulator's
+# (robotadapt.sim.limits); a scenario adds up its runs and its reference.
+RK4_STAGES = 4
+"""Dynamics evaluations per RK4 step."""
+
+
+def _sample_count(simulation) -> int:
+    return int(round(simulation.duration / simulation.dt)) + 1
+
+
+def scenario_memory_bytes(scenario) -> int:
+    """Estimated memory (bytes) of a scenario's recorded data: its reference and every run's time series.
+
+    The runner keeps every run of a scenario for the report, so the runs add up: ``samples x
+    (reference floats t, q, qd, qdd + the sum of every run's recorded floats) x 8 bytes``
+    (:func:`robotadapt.sim.limits.estimate_run_memory`), plus a model comparison's ``points`` evaluations of ``M``,
+    ``V``, ``G`` of both models. It is a lower bound of the peak: the integrator's working
+    memory and the files' text come on top.
+    """
+    n = N_COORDINATES
+    samples = _sample_count(scenario.simulation)
+    total = samples * (1 + 3 * n) * limits.BYTES_PER_FLOAT
+    total += sum(limits.estimate_run_memory(samples, n, len(c.parameter_names)) for c in scenario.controllers)
+    if scenario.comparison is not None:
+        total += 2 * scenario.comparison.points * (n * n + 2 * n + 1) * limits.BYTES_PER_FLOAT
+    return total
+
+
+def _check_memory(scenario, source: str) -> None:
+    needed, limit = scenario_memory_bytes(scenario), limits.max_memory_gb(error=ConfigError) * 1e9
+    if needed <= limit:
+        return
+    samples = _sample_count(scenario.simulation)
+    runs = max(len(scenario.controllers), 1)
+    raise ConfigError(
+        f"{source}: simulation.duration: this scenario would record about {needed / 1e9:.3g} GB of time series ({samples} samples "
+        f"of {runs} run(s), float64) before anything is written, more than the limit of {limit / 1e9:g} GB; "
+        f"shorten simulation.duration or lengthen simulation.dt (or lower comparison.points), or raise the limit "
+        f"with the environment variable {limits.MEMORY_ENV}={math.ceil(needed / 1e9)}")
 
 
 # ------------------------------------------------------------------------------------------
@@ -288,7 +335,9 @@ class SimulationSpec:
     ``duration`` and ``dt`` in s (``duration`` a whole number of ``dt``); ``integrator`` is
     classical RK4 with ``substeps`` steps per sample; ``acceleration`` is the sensor stage's
     acceleration signal (``ideal`` or ``filtered`` with ``acceleration_time_constant`` s);
-    ``torque_limit`` (N m, N) per coordinate or ``None``; ``divergence_bound`` on ``|q|, |qd|``.
+    ``torque_limit`` (N m, N) per coordinate or ``None``; ``divergence_bound`` on ``|q|, |qd|``;
+    ``stop_on_workspace_exit`` ends a run (status "left the workspace") at its first sample outside
+    the reference's workspace, which is otherwise only recorded in the metrics.
     """
 
     duration: float = 10.0
@@ -299,11 +348,12 @@ class SimulationSpec:
     acceleration_time_constant: float = 0.01
     torque_limit: tuple[float, float] | None = None
     divergence_bound: float = 1e6
+    stop_on_workspace_exit: bool = False
 
     def to_dict(self) -> dict:
         data = {"duration": self.duration, "dt": self.dt, "integrator": self.integrator, "substeps": self.substeps,
                 "acceleration": self.acceleration, "acceleration_time_constant": self.acceleration_time_constant,
-                "divergence_bound": self.divergence_bound}
+                "divergence_bound": self.divergence_bound, "stop_on_workspace_exit": self.stop_on_workspace_exit}
         if self.torque_limit is not None:
             data["torque_limit"] = _floats(self.torque_limit)
         return data
@@ -321,10 +371,20 @@ def _simulation(reader: Reader | None) -> SimulationSpec:
         acceleration_time_constant=reader.number("acceleration_time_constant", 0.01, positive=True, unit="s"),
         torque_limit=reader.numbers("torque_limit", N_COORDINATES, default=None, positive=True, unit="N m, N"),
         divergence_bound=reader.number("divergence_bound", 1e6, positive=True),
+        stop_on_workspace_exit=reader.boolean("stop_on_workspace_exit", False),
     )
     steps = spec.duration / spec.dt
-    if abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
+    if not math.isfinite(steps) or abs(steps - round(steps)) > 1e-9 * max(1.0, steps) or round(steps) < 1:
         raise reader.error("duration", f"a whole number (>= 1) of sample periods dt = {spec.dt} s", spec.duration)
+    limit = limits.max_substeps(error=ConfigError)
+    if spec.substeps > limit:
+        evaluations = RK4_STAGES * spec.substeps * (round(steps) + 1)
+        raise ConfigError(
+            f"{reader.source}: {reader.key_path('substeps')}: expected an integer in [1, {limit}] (RK4 steps per "
+            f"sample), got {spec.substeps}: it would cost {evaluations:.3g} evaluations of the dynamics per run, "
+            f"{spec.substeps / 4:g} times the default 4 sub-steps; lower simulation.dt (the controller's sample "
+            f"period) for a finer integration, or raise the limit with the environment variable "
+            f"{limits.SUBSTEPS_ENV}")
     reader.finish()
     return spec
 
@@ -351,7 +411,8 @@ def _noise(reader: Reader | None) -> NoiseSpec | None:
         q_std=reader.numbers("q_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
         qd_std=reader.numbers("qd_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad/s, m/s"),
         q_quantum=reader.numbers("q_quantum", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
-        seed=reader.integer("seed", 0, minimum=0),
+        seed=reader.integer("seed", 0, minimum=0, maximum=SEED_MAX,
+                            hint=" (the seed of the noise generator is a signed 64-bit integer)"),
     )
     reader.finish()
     return spec
@@ -587,9 +648,7 @@ class ControllerSpec:
 def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
     from ..study.sam_terms import sam_gravity_parameter
 
-    name = reader.string("name")
-    if not name or any(c in name for c in "/\\ \t\n") or name.startswith("."):
-        raise reader.error("name", "a non-empty run name without spaces or path separators", name)
+    name = reader.name("name", "a non-empty run name")
     kind = reader.string("kind", CONTROLLER_KINDS)
     model = reader.string("model", CONTROLLER_MODELS, default="sam-simple")
     parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.2-estimated")
@@ -761,10 +820,7 @@ class Suite:
 
 
 def _check_name(reader: Reader, key: str = "name") -> str:
-    name = reader.string(key)
-    if not name or not all(c.isalnum() or c in "-_." for c in name) or name.startswith("."):
-        raise reader.error(key, "a name of letters, digits, '-', '_' and '.'", name)
-    return name
+    return reader.name(key, "a name")
 
 
 def _check_workspace(plant: PlantSpec, reference: ReferenceSpec, reader: Reader) -> None:
@@ -837,6 +893,9 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
     if analysis.best_fit and not any(c.adaptation is not None for c in controllers):
         raise root.error("analysis.best_fit", "an adaptive controller to compare with the best fit (or best_fit = false)")
     root.finish()
-    return Scenario(name=name, description=description, kind=kind, thesis_case=thesis_case, plant=plant,
-                    reference=reference, simulation=simulation, noise=noise, events=events, controllers=controllers,
-                    outputs=outputs, analysis=analysis, comparison=comparison, source=source)
+    scenario = Scenario(name=name, description=description, kind=kind, thesis_case=thesis_case, plant=plant,
+                        reference=reference, simulation=simulation, noise=noise, events=events,
+                        controllers=controllers, outputs=outputs, analysis=analysis, comparison=comparison,
+                        source=source)
+    _check_memory(scenario, source)
+    return scenario

@@ -23,13 +23,14 @@ class AdaptationLaw(eqx.Module):
     Parameters
     ----------
     gamma : array_like, shape (k,) or (k, k)
-        Adaptation gain: diagonal entries (``>= 0``; a zero freezes that parameter) or a full
-        symmetric positive definite matrix.
+        Adaptation gain: finite diagonal entries (``>= 0``; a zero freezes that parameter) or a
+        full symmetric positive (semi-)definite matrix. Invalid values (NaN, inf, negative)
+        raise :class:`~robotadapt.errors.ModelError` at construction.
     lower, upper : array_like, shape (k,), optional
         Parameter bounds (``-inf``/``inf`` by default), ``lower <= upper``. Keep an estimated
         mass matrix positive definite (Craig's law) or stop a drift.
     sigma : float
-        sigma-modification leakage towards ``p_ref`` (``>= 0``; 0 disables it). The leakage
+        sigma-modification leakage towards ``p_ref`` (finite, ``>= 0``; 0 disables it). The leakage
         rate of parameter ``j`` is ``Gamma_jj sigma`` (1/s), so ``sigma`` has the units of
         ``direction`` per unit of the parameter.
     dead_zone : float
@@ -64,14 +65,29 @@ class AdaptationLaw(eqx.Module):
         self.dead_zone = jnp.asarray(dead_zone, dtype=float)
         if not any(isinstance(v, jax.core.Tracer) for v in (self.gamma, self.lower, self.upper, self.sigma, self.dead_zone)):
             gamma_values = np.asarray(self.gamma)
+            if not np.all(np.isfinite(gamma_values)):
+                index = tuple(int(i) for i in np.argwhere(~np.isfinite(gamma_values))[0])
+                raise ModelError(f"gamma must be finite, got gamma[{', '.join(map(str, index))}] = "
+                                 f"{float(gamma_values[index])!r} in {gamma_values.tolist()}")
             if self.gamma.ndim == 1 and np.any(gamma_values < 0):
                 raise ModelError(f"gamma entries must be >= 0, got {gamma_values.tolist()}")
+            if self.gamma.ndim == 2:
+                if not np.allclose(gamma_values, gamma_values.T, rtol=1e-12, atol=0.0):
+                    raise ModelError(f"a full gamma must be symmetric, got {gamma_values.tolist()}")
+                smallest = float(np.min(np.linalg.eigvalsh(gamma_values)))
+                if smallest < -1e-12 * max(float(np.max(np.abs(gamma_values))), 1.0):
+                    raise ModelError(f"a full gamma must be positive semi-definite, got smallest eigenvalue "
+                                     f"{smallest:.6g} of {gamma_values.tolist()}")
+            for name in ("lower", "upper"):
+                bound = np.asarray(getattr(self, name))
+                if np.any(np.isnan(bound)):
+                    raise ModelError(f"{name} must be numbers or +-inf, got {bound.tolist()}")
             if np.any(np.asarray(self.lower) > np.asarray(self.upper)):
                 raise ModelError(f"lower must not exceed upper, got lower = {np.asarray(self.lower).tolist()} "
                                  f"and upper = {np.asarray(self.upper).tolist()}")
             for name in ("sigma", "dead_zone"):
                 value = np.asarray(getattr(self, name))
-                if value.shape != () or not value >= 0:
+                if value.shape != () or not value >= 0 or not np.isfinite(value):
                     raise ModelError(f"{name} must be a scalar >= 0, got {value.tolist()!r}")
 
     @property

@@ -1,5 +1,6 @@
 """Rigid-body algorithms: kinematics, recursive Newton-Euler and the terms derived from it."""
 
+from . import checked
 from .kinematics import end_effector_position, forward_kinematics, geometric_jacobian
 from .linalg import solve_spd
 from .rnea import rnea
@@ -17,7 +18,7 @@ from .terms import (
 )
 
 __all__ = [
-    "bias_vector", "coriolis_vector", "end_effector_position", "forward_dynamics", "forward_kinematics", "geometric_jacobian",
+    "bias_vector", "checked", "coriolis_vector", "end_effector_position", "forward_dynamics", "forward_kinematics", "geometric_jacobian",
     "gravity_vector", "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor",
     "regressor_offset", "rnea", "solve_spd",
 ]

@@ -9,7 +9,10 @@ from ..errors import ModelError
 
 def as_coordinates(value, n: int, name: str):
     """``value`` as a float array of shape ``(..., n)``, or a :class:`ModelError` naming it."""
-    array = jnp.asarray(value, dtype=float)
+    try:
+        array = jnp.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be an array of numbers of shape (..., {n}), got {value!r:.80}") from None
     if array.ndim == 0 or array.shape[-1] != n:
         raise ModelError(
             f"{name} must have shape (..., {n}) for this {n}-coordinate model, got shape {array.shape}"

@@ -13,6 +13,13 @@ All of them derive from the model's one inverse-dynamics function
 
 Every function takes an optional ``params`` (the model's parameter vector) so that an
 estimate can be evaluated without building a new model.
+
+These are the *unchecked fast path*, for use under ``jit``, ``vmap`` and ``grad`` (the
+simulator's): they check array shapes only, so NaN or ``inf`` in ``q``/``qd``, a pose outside a
+constrained model's valid region (e.g. the SAM plant at an unreachable reach ``x``) and a
+singular mass matrix in :func:`forward_dynamics` give NaN results, not errors. For eager calls on
+user input use :mod:`robotadapt.dynamics.checked`: the same functions, which raise
+:class:`~robotadapt.errors.ModelError` naming the argument, index and value.
 """
 
 from __future__ import annotations
@@ -87,7 +94,11 @@ def bias_vector(model, q, qd, params=None):
 
 
 def mvg(model, q, qd, params=None):
-    """``(M, V, G)`` of eq 2.1 at ``(q, qd)``: shapes ``(..., n, n)``, ``(..., n)``, ``(..., n)``."""
+    """``(M, V, G)`` of eq 2.1 at ``(q, qd)``: shapes ``(..., n, n)``, ``(..., n)``, ``(..., n)``.
+
+    Unchecked (NaN for non-finite input or a pose outside the model's region);
+    :func:`robotadapt.dynamics.checked.mvg` raises instead.
+    """
     return (
         mass_matrix(model, q, params),
         coriolis_vector(model, q, qd, params),
@@ -107,6 +118,8 @@ def forward_dynamics(model, q, qd, tau, params=None):
     Returns
     -------
     jax.Array, shape (..., n_dof)
+        Unchecked: a singular ``M(q)`` (e.g. a massless chain) gives non-finite entries;
+        :func:`robotadapt.dynamics.checked.forward_dynamics` raises instead.
     """
     tau = as_coordinates(tau, model.n_dof, "tau")
     return solve_spd(mass_matrix(model, q, params), tau - bias_vector(model, q, qd, params))

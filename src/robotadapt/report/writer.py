@@ -419,8 +419,9 @@ def claims_table(outputs) -> Table:
 class _Figures:
     """Numbers, names and saves the figures; remembers the written paths."""
 
-    def __init__(self, out_dir: Path):
+    def __init__(self, out_dir: Path, record=None):
         self.out_dir = out_dir
+        self.record = (lambda path: None) if record is None else record
         self.count = 0
         self.stems: set = set()
         self.written: list = []
@@ -433,6 +434,8 @@ class _Figures:
             unique = f"{stem}-{copy}"
         self.stems.add(unique)
         png, svg = Path("figures") / f"{unique}.png", Path("figures") / f"{unique}.svg"
+        self.record(self.out_dir / png)
+        self.record(self.out_dir / svg)
         fig.save_figure(figure, self.out_dir / png, self.out_dir / svg)
         self.written += [self.out_dir / png, self.out_dir / svg]
         self.count += 1
@@ -561,7 +564,7 @@ def _extras_block(output):
                          json.dumps(_json_ready(shown), indent=2, ensure_ascii=False), "json")]
 
 
-def write_report(outputs, out_dir) -> list[Path]:
+def write_report(outputs, out_dir, record=None) -> list[Path]:
     """Write the figures, ``report.html`` and ``report.md`` of a list of scenario outputs.
 
     Into ``out_dir``: ``figures/*.png`` and ``figures/*.svg`` (one pair per figure), then
@@ -593,6 +596,9 @@ def write_report(outputs, out_dir) -> list[Path]:
         know); other entries are listed as further results.
     out_dir : path-like
         Created if missing.
+    record : callable, optional
+        ``record(path)`` is called with each file's path just before it is written (the
+        runner's :class:`~robotadapt.study.runner.OutputLog`).
 
     Returns
     -------
@@ -615,7 +621,7 @@ def write_report(outputs, out_dir) -> list[Path]:
         stale.unlink(missing_ok=True)
 
     colours = fig.run_colours([key for output in outputs for key in output.runs])
-    figures = _Figures(out_dir)
+    figures = _Figures(out_dir, record)
     contents = [("Thesis claims", "#claims")] + [(f"Scenario {o.name}", f"#scenario-{_slug(o.name)}")
                                                  for o in outputs]
     claim_count = sum(len(output.claims) for output in outputs)
@@ -652,6 +658,8 @@ def write_report(outputs, out_dir) -> list[Path]:
                 blocks += [Heading(3, "Figures")] + scenario_figures
             blocks += _extras_block(output)
 
+    for path in (markdown_path, html_path):
+        figures.record(path)
     write_text_atomic(markdown_path, render_markdown(blocks, TITLE))
     write_text_atomic(html_path, render_html(blocks, out_dir, TITLE))
     return figures.written + [markdown_path, html_path]

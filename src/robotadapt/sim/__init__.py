@@ -1,16 +1,26 @@
 """The closed-loop simulator, its events and noise, results and metrics."""
 
 from .events import MeasurementNoise, ParameterSchedule, payload_schedule, with_link_mass
+from .limits import check_run_size, estimate_run_memory
 from .result import STATUS_MESSAGES, SimulationResult
-from .simulate import SensorOptions, simulate
+from .simulate import SensorOptions, Workspace, simulate
+from .status import Status
 
 __all__ = [
-    "MeasurementNoise", "ParameterSchedule", "STATUS_MESSAGES", "SensorOptions", "SimulationResult",
-    "payload_schedule", "simulate", "with_link_mass",
+    "MeasurementNoise", "ParameterSchedule", "STATUS_MESSAGES", "SensorOptions", "SimulationResult", "Status",
+    "Workspace", "check_run_size", "estimate_run_memory", "payload_schedule", "simulate", "with_link_mass",
 ]
-from .metrics import cartesian_error, estimate_settling_times, parameter_change, tracking_metrics  # noqa: E402
+from .metrics import (  # noqa: E402
+    cartesian_error,
+    estimate_settling_times,
+    parameter_change,
+    saturation_metrics,
+    tracking_metrics,
+    workspace_metrics,
+)
 
-__all__ += ["cartesian_error", "estimate_settling_times", "parameter_change", "tracking_metrics"]
+__all__ += ["cartesian_error", "estimate_settling_times", "parameter_change", "saturation_metrics",
+            "tracking_metrics", "workspace_metrics"]
 from .export import timeseries_columns, write_csv, write_netcdf  # noqa: E402
 
 __all__ += ["timeseries_columns", "write_csv", "write_netcdf"]

@@ -9,7 +9,7 @@ runs far faster than a loop of :func:`~robotadapt.sim.simulate` calls. Its resul
 loop's (``tests/test_batch.py``).
 
 The runs share the reference trajectory, the sensor options and ``substeps``; everything else
-(plant, controller, schedule, noise, torque limit, divergence bound, seed) is per run.
+(plant, controller, schedule, noise, torque limit, divergence bound, seed, workspace) is per run.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .cache import enable_compilation_cache
+from .limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
 
 # ``robotadapt.sim.simulate`` is shadowed by the function of that name in the package namespace.
@@ -47,6 +48,8 @@ class Run:
     divergence_bound : float
     seed : int
         Seed of the measurement noise.
+    workspace : Workspace or (lower, upper), optional
+        The box the plant is declared to stay in (see :func:`~robotadapt.sim.simulate`).
     """
 
     plant: Any
@@ -56,6 +59,7 @@ class Run:
     torque_limit: Any = None
     divergence_bound: float = 1e6
     seed: int = 0
+    workspace: Any = None
 
 
 def _static_key(value):
@@ -90,7 +94,7 @@ class _Static:
 class _Prepared:
     """A validated run split into its traced numbers and its compile-time structure."""
 
-    dynamic: Any           # array leaves of (plant_rest, controller_rest, schedule, noise, limit, bound, key)
+    dynamic: Any           # array leaves of (plant_rest, controller_rest, schedule, noise, limit, bound, key, workspace)
     static: Any            # everything else of that tuple
     splits: Any            # the plant's and the controller model's Structure
     key: Any               # grouping key: runs with equal keys batch together
@@ -107,9 +111,10 @@ def _split(plant, controller):
 def _prepare(run: Run, reference, sensor) -> _Prepared:
     arguments = _sim.prepare(run.plant, run.controller, reference, schedule=run.schedule, noise=run.noise,
                              sensor=sensor, torque_limit=run.torque_limit, divergence_bound=run.divergence_bound,
-                             seed=run.seed)
+                             seed=run.seed, workspace=run.workspace)
     plant_rest, controller_rest, splits = _split(arguments[0], arguments[1])
-    per_run = (plant_rest, controller_rest, arguments[3], arguments[4], arguments[6], arguments[7], arguments[8])
+    per_run = (plant_rest, controller_rest, arguments[3], arguments[4], arguments[6], arguments[7], arguments[8],
+               arguments[9])
     dynamic, static = eqx.partition(per_run, eqx.is_array)
     leaves = jax.tree.leaves(dynamic)
     static = _Static(static)
@@ -130,13 +135,14 @@ def structure_key(run: Run, reference, sensor=None):
 @eqx.filter_jit
 def _batched(dynamic, static, splits, reference, sensor, substeps, summary, copy_limit, layout):
     def one(dynamic_run):
-        plant_rest, controller_rest, schedule, noise, limit, bound, key = eqx.combine(dynamic_run, static.tree)
+        plant_rest, controller_rest, schedule, noise, limit, bound, key, workspace = eqx.combine(dynamic_run,
+                                                                                                 static.tree)
         plant_split, model_split = splits
         plant = _sim.merge_structure(plant_rest, plant_split)
         controller = eqx.tree_at(lambda c: c.model, controller_rest,
                                  _sim.merge_structure(controller_rest.model, model_split))
-        result = _sim._run(plant, controller, reference, schedule, noise, sensor, limit, bound, key, substeps,
-                           layout, copy_limit)
+        result = _sim._run(plant, controller, reference, schedule, noise, sensor, limit, bound, key, workspace,
+                           substeps, layout, copy_limit)
         return result if summary is None else summary(result, plant, schedule)
 
     return jax.vmap(one)(dynamic)
@@ -150,7 +156,8 @@ beyond (2x at 10 000), when a block's state no longer fits the caches."""
 
 def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int = 4,
                    summary: Callable | None = None, batch_size: int | None = None, check: bool = False,
-                   layout: str = "scalar", block_size: int | None = BLOCK_SIZE):
+                   layout: str = "scalar", block_size: int | None = BLOCK_SIZE, max_memory_gb: float | None = None,
+                   max_substeps: int | None = None):
     """Simulate runs that differ only in numbers as one vectorised program.
 
     Parameters
@@ -179,6 +186,9 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         Most runs per compiled call (default :data:`BLOCK_SIZE`): a larger batch runs block by
         block through one program (the last block padded), which keeps each block's state in
         the CPU caches; ``None`` runs the whole batch at once.
+    max_memory_gb, max_substeps : optional
+        Resource limits (:mod:`robotadapt.sim.limits`), checked before compiling: the time
+        series of all runs (without ``summary``) and ``substeps``.
 
     Returns
     -------
@@ -190,8 +200,9 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     Raises
     ------
     ModelError
-        For an invalid run (as :func:`~robotadapt.sim.simulate` would raise) or runs whose
-        structures differ (the message names the first that differs from run 0).
+        For an invalid run (as :func:`~robotadapt.sim.simulate` would raise), runs whose
+        structures differ (the message names the first that differs from run 0), or a batch
+        over the resource limits.
 
     Examples
     --------
@@ -207,12 +218,15 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     runs = list(runs)
     if not runs:
         raise ModelError("simulate_batch needs at least one run, got none")
-    if int(substeps) < 1:
-        raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
+    substeps = _sim._substeps(substeps)
     if batch_size is not None and int(batch_size) < len(runs):
         raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
     sensor = _sim.SensorOptions() if sensor is None else sensor
     prepared = [_prepare(run, reference, sensor) for run in runs]
+    # With a summary only numbers per run come back; without, every run's time series.
+    check_run_size(np.shape(reference.t)[0], runs[0].plant.n_dof, runs[0].controller.model.parameters.shape[0],
+                   substeps, runs=1 if summary is not None else max(len(runs), int(batch_size or 0)),
+                   memory_gb=max_memory_gb, substeps_limit=max_substeps)
     first = prepared[0]
     for index, item in enumerate(prepared[1:], start=1):
         if item.key != first.key:
@@ -232,7 +246,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
         stacked = jax.tree.map(lambda *leaves: jnp.asarray(np.stack([np.asarray(leaf) for leaf in leaves])),
                                *[item.dynamic for item in padded[start:start + block]])
-        out = _batched(stacked, first.static, first.splits, reference, sensor, int(substeps), summary,
+        out = _batched(stacked, first.static, first.splits, reference, sensor, substeps, summary,
                        BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
         outputs.append(jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out))
     out = jax.tree.map(lambda *leaves: np.concatenate(leaves)[:count] if isinstance(leaves[0], np.ndarray)

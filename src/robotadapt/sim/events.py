@@ -24,7 +24,8 @@ class ParameterSchedule(eqx.Module):
     Parameters
     ----------
     times : array_like, shape (E,)
-        Strictly increasing event times (s).
+        Strictly increasing, finite event times (s), ``>= 0``; :func:`~robotadapt.sim.simulate`
+        also requires them inside the run.
     values : array_like, shape (E + 1, n_params)
         Plant parameter vectors, in the plant model's :attr:`parameter_names` order.
     """
@@ -38,8 +39,12 @@ class ParameterSchedule(eqx.Module):
         if self.values.ndim != 2 or self.values.shape[0] != self.times.shape[0] + 1:
             raise ModelError(f"values must have shape ({self.times.shape[0] + 1}, n_params) for "
                              f"{self.times.shape[0]} event time(s), got {self.values.shape}")
-        if not isinstance(self.times, jax.core.Tracer) and np.any(np.diff(np.asarray(self.times)) <= 0):
-            raise ModelError(f"event times must be strictly increasing, got {np.asarray(self.times).tolist()}")
+        if not isinstance(self.times, jax.core.Tracer):
+            times = np.asarray(self.times)
+            if not np.all(np.isfinite(times)) or np.any(times < 0):
+                raise ModelError(f"event times must be finite and >= 0 s, got {times.tolist()}")
+            if np.any(np.diff(times) <= 0):
+                raise ModelError(f"event times must be strictly increasing, got {times.tolist()}")
 
     @classmethod
     def constant(cls, params):
@@ -85,7 +90,19 @@ def with_link_mass(model, link: int, mass):
     Returns
     -------
     jax.Array, shape (n_params,)
+
+    Raises
+    ------
+    ModelError
+        For a negative, NaN or infinite ``mass``, or a link the chain does not have.
     """
+    if not isinstance(mass, jax.core.Tracer):
+        try:
+            value = np.asarray(mass, dtype=float)
+        except (TypeError, ValueError):
+            raise ModelError(f"the payload mass must be a number (kg), got {mass!r}") from None
+        if value.shape != () or not value >= 0 or not np.isfinite(value):
+            raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
     chain, path = _chain_of(model)
     links = chain.links
     index = link if link >= 0 else len(links) + link
@@ -139,7 +156,7 @@ class MeasurementNoise(eqx.Module):
         self.q_quantum = jnp.asarray(q_quantum, dtype=float)
         for name in ("q_std", "qd_std", "q_quantum"):
             value = getattr(self, name)
-            if not isinstance(value, jax.core.Tracer) and np.any(np.asarray(value) < 0):
+            if not isinstance(value, jax.core.Tracer) and not np.all(np.asarray(value) >= 0):
                 raise ModelError(f"{name} must be >= 0, got {np.asarray(value).tolist()}")
 
     def apply(self, key, q, qd):

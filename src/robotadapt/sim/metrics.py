@@ -101,3 +101,49 @@ def estimate_settling_times(result, *, band: float = 0.02) -> dict:
         outside = np.nonzero(np.abs(series - series[-1]) > tolerance)[0]
         settled[name] = float(t[0] if outside.size == 0 else t[min(outside[-1] + 1, t.size - 1)])
     return settled
+
+
+def saturation_metrics(result) -> dict:
+    """Time and fraction of the run each coordinate's force was clipped at its limit.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        One run from :func:`~robotadapt.sim.simulate` (it records the saturation).
+
+    Returns
+    -------
+    dict
+        ``{"saturation_time_s": {name: s}, "saturation_fraction": {name: fraction of the
+        simulated time}}``; empty for a result that does not record saturation.
+    """
+    if result.saturation_time is None:
+        return {}
+    names = result.coordinate_names
+    seconds, fraction = np.asarray(result.saturation_time), np.asarray(result.saturation_fraction)
+    return {"saturation_time_s": {name: float(seconds[i]) for i, name in enumerate(names)},
+            "saturation_fraction": {name: float(fraction[i]) for i, name in enumerate(names)}}
+
+
+def workspace_metrics(result, lower, upper) -> dict:
+    """Whether, when first and for how long the plant was outside its declared workspace.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        One run simulated with that workspace.
+    lower, upper : array_like, shape (n,)
+        The workspace's bounds (``+-inf`` for none), as given to :func:`~robotadapt.sim.simulate`.
+
+    Returns
+    -------
+    dict
+        ``{"workspace": {"lower": [...], "upper": [...], "left": bool, "first_exit_time_s":
+        s or None, "time_outside_s": s}}``.
+    """
+    exit_time = float(np.asarray(result.workspace_exit_time))
+    return {"workspace": {"lower": [float(v) for v in np.broadcast_to(lower, np.shape(result.q)[-1:])],
+                          "upper": [float(v) for v in np.broadcast_to(upper, np.shape(result.q)[-1:])],
+                          "left": bool(np.isfinite(exit_time)),
+                          "first_exit_time_s": exit_time if np.isfinite(exit_time) else None,
+                          "time_outside_s": float(np.asarray(result.time_outside_workspace))}}

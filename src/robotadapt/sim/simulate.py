@@ -6,11 +6,14 @@ One ``lax.scan`` step per controller sample:
    an acceleration estimate);
 2. the controller computes the generalized forces and its next state (adaptation happens
    here, once per sample, as in the thesis's pseudo-code);
-3. the forces are clipped to the actuator limits and held (zero-order hold) while the plant
-   is integrated over the sample period by classical RK4 with ``substeps`` sub-steps, with
-   the plant parameters of the schedule in force at the sample;
-4. the new state is checked: a non-finite state, a pose outside the plant's valid region or
-   a diverging state freezes the run and records the time, the state and the reason.
+3. the forces are clipped to the actuator limits (the samples at which the controller asked
+   for more are counted per coordinate, ``SimulationResult.saturation_time``) and held
+   (zero-order hold) while the plant is integrated over the sample period by classical RK4
+   with ``substeps`` sub-steps, with the plant parameters of the schedule in force at the sample;
+4. the new state is checked: a non-finite state, a pose outside the plant's valid region, a
+   diverging state or (with a :class:`Workspace` that stops) a pose outside the declared
+   workspace freezes the run and records the time, the state and the reason
+   (:class:`~robotadapt.sim.status.Status`).
 
 The plant's mass matrix and bias at the end of a sample (under the parameters in force at the
 next sample) serve twice: for the ideal acceleration sensor and for the next sample's first
@@ -25,6 +28,7 @@ and seed stays a run-time input, so a new payload, estimate or gain does not rec
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable
 
 import equinox as eqx
@@ -39,8 +43,10 @@ from ..errors import ModelError
 from ..model.base import AbstractModel
 from .cache import enable_compilation_cache
 from .events import MeasurementNoise, ParameterSchedule
+from .limits import check_run_size
 from .result import SimulationResult
 from .scalarize import is_scalar_array, scalarize, to_scalars
+from .status import Status
 
 ACCELERATION_SENSORS = ("ideal", "filtered")
 
@@ -63,6 +69,68 @@ class SensorOptions(eqx.Module):
             raise ModelError(f"acceleration must be one of {ACCELERATION_SENSORS}, got {self.acceleration!r}")
 
 
+class Workspace(eqx.Module):
+    """A box the plant's coordinates are declared to stay in: ``lower <= q <= upper``.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (n,) or scalar
+        Bounds per coordinate in its units (rad or m); ``-inf``/``inf`` for none.
+    stop : bool
+        End the run with status :attr:`~robotadapt.sim.status.Status.LEFT_WORKSPACE` at the
+        first sample outside (default); ``False`` lets it continue and only records the first
+        exit time and the time spent outside (``SimulationResult.workspace_exit_time``,
+        ``time_outside_workspace``).
+
+    Examples
+    --------
+    The SAM's radial workspace ``x in [0.3, 2.0] m``, ``theta1`` unbounded:
+
+    >>> box = Workspace([-float("inf"), 0.3], [float("inf"), 2.0])
+    >>> [float(v) for v in box.upper]
+    [inf, 2.0]
+    """
+
+    lower: jax.Array
+    upper: jax.Array
+    stop: jax.Array
+
+    def __init__(self, lower=-np.inf, upper=np.inf, stop=True):
+        self.lower = jnp.asarray(_numbers(lower, "workspace lower bound"))
+        self.upper = jnp.asarray(_numbers(upper, "workspace upper bound"))
+        self.stop = jnp.asarray(stop, dtype=bool)
+        if not _concrete((self.lower, self.upper)):
+            return
+        low, high = np.asarray(self.lower), np.asarray(self.upper)
+        if np.any(np.isnan(low)) or np.any(np.isnan(high)):
+            raise ModelError(f"workspace bounds must be numbers or +-inf, got lower = {low.tolist()}, "
+                             f"upper = {high.tolist()}")
+        try:
+            inverted = np.any(np.broadcast_arrays(low, high)[0] >= np.broadcast_arrays(low, high)[1])
+        except ValueError:
+            raise ModelError(f"workspace lower and upper bounds have shapes {low.shape} and {high.shape}, "
+                             f"which do not broadcast") from None
+        if inverted:
+            raise ModelError(f"workspace lower bounds must be below the upper ones, got lower = {low.tolist()}, "
+                             f"upper = {high.tolist()}")
+
+    @classmethod
+    def unbounded(cls):
+        """No workspace: every pose is inside."""
+        return cls(-np.inf, np.inf)
+
+
+def _numbers(value, name):
+    """``value`` as a float64 NumPy array, or a :class:`ModelError` naming it (non-numeric input)."""
+    if isinstance(value, jax.core.Tracer):
+        return value
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+    return array
+
+
 class _Carry(eqx.Module):
     q: jax.Array
     qd: jax.Array
@@ -75,6 +143,10 @@ class _Carry(eqx.Module):
     failure_time: jax.Array
     failure_q: jax.Array
     failure_qd: jax.Array
+    saturated: jax.Array        # (n,) samples at which the controller's demand exceeded the limit
+    samples_run: jax.Array      # samples simulated before the run stopped
+    exit_time: jax.Array        # first time outside the workspace (nan: never)
+    outside: jax.Array          # samples ending outside the workspace
 
 
 class _Step(eqx.Module):
@@ -97,6 +169,7 @@ class _Parts(eqx.Module):
     sensor: SensorOptions
     torque_limit: jax.Array
     divergence_bound: jax.Array
+    workspace: Workspace
     dt: jax.Array
 
 
@@ -159,6 +232,7 @@ def _step(parts, substeps, carry, inputs):
         qdd_measured = carry.qdd_sensed + dt / (sensor.time_constant + dt) * (raw - carry.qdd_sensed)
     measurement = Measurement(q_measured, qd_measured, qdd_measured)
     tau, controller_state = controller(t, measurement, setpoint, carry.controller_state, dt)
+    saturated = jnp.abs(tau) > parts.torque_limit
     tau, controller_state = _store((jnp.clip(tau, -parts.torque_limit, parts.torque_limit), controller_state))
     qdd_start = _store(solve_spd(carry.inertia, tau - carry.bias))
     q, qd = _rk4(plant, params, carry.q, carry.qd, tau, qdd_start, dt / substeps, substeps)
@@ -170,12 +244,17 @@ def _step(parts, substeps, carry, inputs):
     else:
         qdd_sensed = qdd_measured
 
-    bound = parts.divergence_bound
-    code = jnp.where(~jnp.all(jnp.isfinite(tau)), 4,
-                     jnp.where(~(jnp.all(jnp.isfinite(q)) & jnp.all(jnp.isfinite(qd))), 1,
-                               jnp.where(~(plant.validity_margin(q) > 0), 2,
-                                         jnp.where(jnp.any(jnp.abs(q) > bound) | jnp.any(jnp.abs(qd) > bound), 3, 0))))
+    bound, workspace = parts.divergence_bound, parts.workspace
+    outside = jnp.any(q < workspace.lower) | jnp.any(q > workspace.upper)
+    code = jnp.where(~jnp.all(jnp.isfinite(tau)), Status.NON_FINITE_FORCE,
+                     jnp.where(~(jnp.all(jnp.isfinite(q)) & jnp.all(jnp.isfinite(qd))), Status.NON_FINITE_STATE,
+                               jnp.where(~(plant.validity_margin(q) > 0), Status.INVALID_REGION,
+                                         jnp.where(jnp.any(jnp.abs(q) > bound) | jnp.any(jnp.abs(qd) > bound),
+                                                   Status.DIVERGED,
+                                                   jnp.where(outside & workspace.stop, Status.LEFT_WORKSPACE,
+                                                             Status.COMPLETED)))))
     running = carry.status == 0
+    leaving = running & outside & jnp.isnan(carry.exit_time)
     failing = running & (code != 0)
     advance = running & (code == 0)
 
@@ -191,6 +270,10 @@ def _step(parts, substeps, carry, inputs):
         failure_time=jnp.where(failing, t + dt, carry.failure_time),
         failure_q=jnp.where(failing, q, carry.failure_q),
         failure_qd=jnp.where(failing, qd, carry.failure_qd),
+        saturated=carry.saturated + jnp.where(running & saturated, 1, 0),
+        samples_run=carry.samples_run + jnp.where(running, 1, 0),
+        exit_time=jnp.where(leaving, t + dt, carry.exit_time),
+        outside=carry.outside + jnp.where(running & outside, 1, 0),
     )
     record = (carry.q, carry.qd, jnp.where(running, qdd_start, 0.0 * qdd_start),
               jnp.where(running, tau, 0.0 * tau), controller.parameter_estimate(carry.controller_state))
@@ -204,7 +287,9 @@ def _initial_carry(parts, reference):
     state = parts.controller.init(Measurement(q0, qd0, qdd0), Setpoint(q0, qd0, qdd0))
     return _Carry(q=q0, qd=qd0, inertia=inertia, bias=bias, qdd_sensed=qdd0, qd_measured_previous=qd0,
                   controller_state=state, status=jnp.asarray(0), failure_time=jnp.asarray(jnp.nan),
-                  failure_q=jnp.full((n,), jnp.nan), failure_qd=jnp.full((n,), jnp.nan))
+                  failure_q=jnp.full((n,), jnp.nan), failure_qd=jnp.full((n,), jnp.nan),
+                  saturated=jnp.zeros((n,), dtype=int), samples_run=jnp.asarray(0), exit_time=jnp.asarray(jnp.nan),
+                  outside=jnp.asarray(0))
 
 
 def _columns(tree):
@@ -294,11 +379,11 @@ def _scan(parts, carry, inputs, substeps, layout, copy_limit):
     return final, jax.tree.unflatten(record_def, records)
 
 
-def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps, layout,
-         copy_limit):
+def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, workspace,
+         substeps, layout, copy_limit):
     t = reference.t
     dt = t[1] - t[0]
-    parts = _Parts(plant, controller, schedule, noise, sensor, torque_limit, divergence_bound, dt)
+    parts = _Parts(plant, controller, schedule, noise, sensor, torque_limit, divergence_bound, workspace, dt)
     n_samples = t.shape[0]
     keys = None if noise is None else jax.vmap(lambda i: jax.random.fold_in(key, i))(jnp.arange(n_samples))
     inputs = _Step(index=jnp.arange(n_samples), t=t, t_next=jnp.concatenate([t[1:], t[-1:] + dt]),
@@ -310,12 +395,16 @@ def _run(plant, controller, reference, schedule, noise, sensor, torque_limit, di
         qdd_desired=reference.qdd, tau=tau, estimates=estimates, status=final.status,
         failure_time=final.failure_time, failure_q=final.failure_q, failure_qd=final.failure_qd,
         coordinate_names=plant.coordinate_names, parameter_names=controller.model.parameter_names,
+        saturation_time=final.saturated * dt, simulated_time=final.samples_run * dt,
+        workspace_exit_time=final.exit_time, time_outside_workspace=final.outside * dt,
+        noise_std=None if noise is None else jnp.stack([jnp.broadcast_to(noise.q_std, q.shape[-1:]),
+                                                        jnp.broadcast_to(noise.qd_std, q.shape[-1:])]),
     )
 
 
 @eqx.filter_jit
-def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, substeps,
-              layout="scalar", copy_limit=None):
+def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key, workspace,
+              substeps, layout="scalar", copy_limit=None):
     """The compiled loop on the arguments :func:`prepare` returns; every array leaf is traced.
 
     Batched runners ``vmap`` it over any numeric leaf (``substeps``, ``layout`` and
@@ -324,7 +413,7 @@ def _simulate(plant, controller, reference, schedule, noise, sensor, torque_limi
     :func:`_simulate_structured`, which fixes the models' geometry as constants.
     """
     return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
-                substeps, layout, copy_limit)
+                workspace, substeps, layout, copy_limit)
 
 
 class Structure:
@@ -440,13 +529,13 @@ def split_parts(plant, controller):
 
 @eqx.filter_jit
 def _simulate_structured(plant_rest, controller_rest, splits, reference, schedule, noise, sensor, torque_limit,
-                         divergence_bound, key, substeps, layout="scalar", copy_limit=None):
+                         divergence_bound, key, workspace, substeps, layout="scalar", copy_limit=None):
     """:func:`_simulate` with the plant's and the controller model's geometry compiled as constants."""
     plant_split, model_split = splits
     plant = merge_structure(plant_rest, plant_split)
     controller = eqx.tree_at(lambda c: c.model, controller_rest, merge_structure(controller_rest.model, model_split))
     return _run(plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, key,
-                substeps, layout, copy_limit)
+                workspace, substeps, layout, copy_limit)
 
 
 def _per_coordinate(value, n):
@@ -456,11 +545,83 @@ def _per_coordinate(value, n):
     return jnp.asarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
 
 
+def _concrete(value):
+    return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(value))
+
+
+def _torque_limit(value, n):
+    """The actuator limits as shape ``(n,)``: positive numbers (``inf`` for none), or a :class:`ModelError`."""
+    if value is None:
+        return _per_coordinate(np.inf, n)
+    if not _concrete(value):
+        return _per_coordinate(value, n)
+    array = _numbers(value, "torque_limit")
+    if array.ndim > 1 or array.size not in (1, n):
+        raise ModelError(f"torque_limit must be a scalar or have shape ({n},), one limit per coordinate, "
+                         f"got shape {array.shape}: {array.tolist()}")
+    if not np.all(array > 0):
+        raise ModelError(f"torque_limit must be positive (N m or N; inf for no limit; forces are clipped to "
+                         f"[-limit, limit]), got {array.tolist()}")
+    return _per_coordinate(array, n)
+
+
+def _workspace(value, reference, plant):
+    """A :class:`Workspace` of shape ``(n,)`` bounds from ``None``, a ``(lower, upper)`` pair or a Workspace."""
+    n = plant.n_dof
+    if value is None:
+        value = Workspace.unbounded()
+    elif not isinstance(value, Workspace):
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+            raise ModelError(f"workspace must be a Workspace or a (lower, upper) pair of bounds, got {value!r}")
+        value = Workspace(*value)
+    shapes = (np.shape(value.lower), np.shape(value.upper))
+    if any(len(shape) > 1 or (shape and shape[0] not in (1, n)) for shape in shapes):
+        raise ModelError(f"workspace bounds must be scalars or have shape ({n},), got shapes {shapes}")
+    box = Workspace(_per_coordinate(value.lower, n), _per_coordinate(value.upper, n), value.stop) \
+        if _concrete(value) else value
+    if not _concrete(box) or not _concrete(reference.q):
+        return jax.tree.map(lambda leaf: jnp.broadcast_to(leaf, (n,)) if leaf.ndim else leaf, box)
+    q = np.asarray(reference.q)
+    low, high = np.asarray(box.lower), np.asarray(box.upper)
+    outside = np.nonzero(np.any((q < low) | (q > high), axis=-1))[0]
+    if outside.size:
+        k = int(outside[0])
+        pose = ", ".join(f"{name} = {float(v):.6g}" for name, v in zip(plant.coordinate_names, q[k]))
+        raise ModelError(f"the reference leaves the workspace lower = {low.tolist()}, upper = {high.tolist()} at "
+                         f"t = {float(np.asarray(reference.t)[k]):.6g} s (sample {k}): {pose}; keep the reference "
+                         f"inside it or widen the workspace")
+    return box
+
+
+def _check_schedule(schedule, t):
+    """Event times inside the run ``[t[0], t[-1]]`` (concrete schedules only).
+
+    The values are not checked: a non-finite plant parameter is a fault the simulator reports
+    through its status (non-finite state at the event).
+    """
+    if not _concrete(schedule.times):
+        return
+    outside = [float(time) for time in np.asarray(schedule.times) if not t[0] <= time <= t[-1]]
+    if outside:
+        raise ModelError(f"event time(s) {outside} s lie outside the run [{float(t[0]):g}, {float(t[-1]):g}] s; "
+                         f"an event must happen while the run lasts (lengthen the run or move the event)")
+
+
+def _seed(seed):
+    if isinstance(seed, jax.core.Tracer):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not -2**63 <= int(seed) < 2**63:
+        raise ModelError(f"seed must be an integer in [-2**63, 2**63), got {seed!r}")
+    return int(seed)
+
+
 def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
-            divergence_bound=1e6, seed=0):
+            divergence_bound=1e6, seed=0, workspace=None):
     """Validate the inputs of :func:`simulate` and return the argument tuple of the compiled loop.
 
-    Separated so batched runners can ``vmap`` the compiled loop over any numeric field.
+    Separated so batched runners can ``vmap`` the compiled loop over any numeric field. The
+    tuple is ``(plant, controller, reference, schedule, noise, sensor, torque_limit,
+    divergence_bound, key, workspace)``: ``_simulate(*arguments, substeps)`` runs it.
     """
     if not isinstance(plant, AbstractModel):
         raise ModelError(f"plant must be a robotadapt model, got {type(plant).__name__}")
@@ -484,19 +645,48 @@ def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=N
         raise ModelError(f"reference.t must be uniformly spaced and increasing, got steps from "
                          f"{float(steps.min()):g} to {float(steps.max()):g} s")
     schedule = ParameterSchedule.constant(plant.parameters) if schedule is None else schedule
+    if not isinstance(schedule, ParameterSchedule):
+        raise ModelError(f"schedule must be a ParameterSchedule, got {type(schedule).__name__}")
     if schedule.values.shape[-1] != plant.parameters.shape[0]:
         raise ModelError(f"the schedule's parameter vectors have {schedule.values.shape[-1]} entries, "
                          f"the plant has {plant.parameters.shape[0]}")
+    _check_schedule(schedule, t)
     if noise is not None and not isinstance(noise, MeasurementNoise):
         raise ModelError(f"noise must be a MeasurementNoise, got {type(noise).__name__}")
     sensor = SensorOptions() if sensor is None else sensor
-    limit = _per_coordinate(np.inf if torque_limit is None else torque_limit, n)
+    if not isinstance(sensor, SensorOptions):
+        raise ModelError(f"sensor must be a SensorOptions, got {type(sensor).__name__}")
+    limit = _torque_limit(torque_limit, n)
+    if _concrete(divergence_bound):
+        bound = _numbers(divergence_bound, "divergence_bound")
+        if bound.shape != () or not bound > 0:
+            raise ModelError(f"divergence_bound must be a positive number (inf for none), got {divergence_bound!r}")
+    box = _workspace(workspace, reference, plant)
     return (plant, controller, reference, schedule, noise, sensor, limit,
-            jnp.asarray(divergence_bound, dtype=float), jax.random.PRNGKey(seed))
+            jnp.asarray(divergence_bound, dtype=float), jax.random.PRNGKey(_seed(seed)), box)
+
+
+def _substeps(substeps):
+    """``substeps`` as a positive ``int``, or a :class:`ModelError` naming it."""
+    try:
+        value = operator.index(substeps)
+    except TypeError:
+        value = None
+    if isinstance(substeps, bool) or value is None or value < 1:
+        raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
+    return value
+
+
+def check_size(arguments, substeps, *, runs=1, max_memory_gb=None, max_substeps=None):
+    """:func:`~robotadapt.sim.limits.check_run_size` of the prepared ``arguments`` (before any compilation)."""
+    plant, controller, reference = arguments[:3]
+    check_run_size(np.shape(reference.t)[0], plant.n_dof, controller.model.parameters.shape[0], substeps, runs=runs,
+                   memory_gb=max_memory_gb, substeps_limit=max_substeps)
 
 
 def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
-             substeps: int = 4, divergence_bound: float = 1e6, seed: int = 0, check: bool = True):
+             substeps: int = 4, divergence_bound: float = 1e6, seed: int = 0, check: bool = True,
+             workspace=None, max_memory_gb: float | None = None, max_substeps: int | None = None):
     """Simulate a plant under a controller tracking a reference.
 
     Parameters
@@ -514,9 +704,11 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     sensor : SensorOptions, optional
         Acceleration signal: ideal (default) or filtered.
     torque_limit : array_like, shape (n,) or scalar, optional
-        Actuator limits (N m or N); forces are clipped to ``[-limit, limit]``.
+        Actuator limits (N m or N), positive (``inf`` for none); forces are clipped to
+        ``[-limit, limit]`` and the time each coordinate spends clipped is recorded
+        (``result.saturation_time``, ``result.saturation_fraction``).
     substeps : int
-        RK4 sub-steps per sample period.
+        RK4 sub-steps per sample period (at most ``max_substeps``).
     divergence_bound : float
         A run whose ``|q|`` or ``|qd|`` exceeds it stops as diverged.
     seed : int
@@ -524,6 +716,15 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     check : bool
         Raise :class:`~robotadapt.errors.SimulationError` if the run stops early (default);
         ``False`` returns the frozen result with its ``status``.
+    workspace : Workspace or (lower, upper), optional
+        Box the plant is declared to stay in (bounds per coordinate, ``+-inf`` for none). A
+        pair, or ``Workspace(lower, upper)``, ends the run at the first sample outside with
+        status ``LEFT_WORKSPACE``; ``Workspace(lower, upper, stop=False)`` only records the
+        first exit time and the time outside. The reference must lie inside it.
+    max_memory_gb, max_substeps : optional
+        Resource limits checked before compiling (:mod:`robotadapt.sim.limits`; defaults
+        ``$ROBOTADAPT_MAX_MEMORY_GB`` or 8 GB of recorded time series,
+        ``$ROBOTADAPT_MAX_SUBSTEPS`` or 1000).
 
     Returns
     -------
@@ -531,6 +732,10 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
 
     Raises
     ------
+    ModelError
+        For invalid inputs (wrong shapes, a non-positive torque limit, event times outside the
+        run, a reference outside the workspace) and for a run over the resource limits (the
+        message gives the estimate and how to raise the limit).
     SimulationError
         With the time, state and reason, when ``check`` and the run fails.
 
@@ -555,13 +760,13 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     >>> float(abs(result.error).max()) < 0.02   # an exact model, but forces held for 10 ms
     True
     """
-    if int(substeps) < 1:
-        raise ModelError(f"substeps must be a positive integer, got {substeps!r}")
+    substeps = _substeps(substeps)
     arguments = prepare(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
-                        torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed)
+                        torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed, workspace=workspace)
+    check_size(arguments, substeps, max_memory_gb=max_memory_gb, max_substeps=max_substeps)
     enable_compilation_cache()
     plant_rest, controller_rest, splits = split_parts(arguments[0], arguments[1])
-    result = _simulate_structured(plant_rest, controller_rest, splits, *arguments[2:], int(substeps))
+    result = _simulate_structured(plant_rest, controller_rest, splits, *arguments[2:], substeps)
     if check:
         result.raise_for_status()
     return result

@@ -16,6 +16,11 @@ and the file's top-level ``"status"`` are then ``"failed"``. Any other error (an
 scenario, a bug, a full disk) stops the run before ``metrics.json`` is written, and stale
 ``metrics.json`` files in the output directory are deleted first, so an output directory
 with a ``metrics.json`` whose status is ``"completed"`` is always complete.
+
+Stale outputs: every file a run writes is logged (:class:`OutputLog`, ``DIR/.robotadapt-outputs``)
+before it is written; the next run into the directory first deletes everything the log
+lists (and leftover ``*.partial`` temporaries of :mod:`robotadapt._io`), so the directory
+holds only this run's results beside files the toolkit did not write.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import sam
-from .._io import write_text_atomic
+from .._io import remove_partials, write_text_atomic
 from ..config import Scenario, Suite, to_toml
 from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
 from ..dynamics.terms import inverse_dynamics, mass_matrix, regressor, regressor_offset
@@ -42,15 +47,17 @@ from ..reference import push_pattern, sam_admittance, sinusoids
 from ..sim import (
     MeasurementNoise,
     SensorOptions,
+    Workspace,
     parameter_change,
     payload_schedule,
+    saturation_metrics,
     simulate,
     tracking_metrics,
+    workspace_metrics,
     write_csv,
     write_netcdf,
 )
 from ..sim.events import ParameterSchedule, with_link_mass
-from ..sim.result import STATUS_MESSAGES
 from .claims import scenario_claims
 from .records import RunRecord, ScenarioOutput
 from .sam_terms import GRAVITY_PARAMETER_NAME, augmented_simple_model
@@ -105,15 +112,24 @@ def build_run_options(scenario: Scenario) -> dict:
     -------
     dict
         ``noise`` (:class:`MeasurementNoise` or ``None``), ``sensor`` (:class:`SensorOptions`),
-        ``torque_limit`` (array, N or N m, or ``None``), ``divergence_bound`` and ``seed``.
+        ``torque_limit`` (array, N or N m, or ``None``), ``divergence_bound``, ``seed`` and
+        ``workspace``: the reference's declared ``x_range`` as a :class:`~robotadapt.sim.Workspace`
+        on ``x`` (``theta1`` unbounded), or ``None`` without one. The workspace records the
+        first exit and the time outside (``metrics.json``'s ``"workspace"``) and lets the run go
+        on, unless ``simulation.stop_on_workspace_exit`` is set: the thesis's own runs dip
+        below ``x_min`` in their transients.
     """
     noise, simulation = scenario.noise, scenario.simulation
+    x_range = scenario.reference.x_range if scenario.reference.kind == "operator-force" else None
+    workspace = None if x_range is None else Workspace(
+        [-np.inf, x_range[0]], [np.inf, x_range[1]], stop=simulation.stop_on_workspace_exit)
     return {"noise": None if noise is None else MeasurementNoise(np.asarray(noise.q_std), np.asarray(noise.qd_std),
                                                                  np.asarray(noise.q_quantum)),
             "sensor": SensorOptions(simulation.acceleration, simulation.acceleration_time_constant),
             "torque_limit": None if simulation.torque_limit is None else np.asarray(simulation.torque_limit),
             "divergence_bound": simulation.divergence_bound,
-            "seed": 0 if noise is None else noise.seed}
+            "seed": 0 if noise is None else noise.seed,
+            "workspace": workspace}
 
 
 def event_descriptions(scenario: Scenario) -> list[tuple[float, str]]:
@@ -213,16 +229,23 @@ def link_mass_pose_change(result, scenario: Scenario, plant) -> dict:
 def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
     """The run's entry of ``metrics.json`` (see ``docs/scenarios.md``)."""
     entry = {"controller": spec.kind, "model": spec.model}
+    workspace = build_run_options(scenario)["workspace"]
     if not result.ok:
         try:
             result.raise_for_status()
         except SimulationError as error:
             message = str(error)
         entry.update(status="failed", error=message, failure_time_s=float(np.asarray(result.failure_time)),
-                     reason=STATUS_MESSAGES[int(np.asarray(result.status))])
+                     reason=result.failure_reason())
+        entry.update(saturation_metrics(result))
+        if workspace is not None:
+            entry.update(workspace_metrics(result, np.asarray(workspace.lower), np.asarray(workspace.upper)))
         return entry
     entry["status"] = "completed"
     entry.update(tracking_metrics(result, plant))
+    entry.update(saturation_metrics(result))
+    if workspace is not None:
+        entry.update(workspace_metrics(result, np.asarray(workspace.lower), np.asarray(workspace.upper)))
     if scenario.events:
         entry["max_abs_error_after_last_event"] = tracking_metrics(result, start_time=scenario.events[-1].time)[
             "max_abs_error"]
@@ -474,16 +497,86 @@ class RunSummary:
         return not self.failures
 
 
-def _write_timeseries(output: ScenarioOutput, formats, directory: Path) -> list[Path]:
+def _write_timeseries(output: ScenarioOutput, formats, directory: Path, record: Callable[[Path], None]) -> list[Path]:
     written = []
     for name, run in output.runs.items():
         if run.metrics["status"] != "completed":
             continue
         for kind in formats:
             path = directory / output.name / f"{name}.{'csv' if kind == 'csv' else 'nc'}"
+            record(path)
             (write_csv if kind == "csv" else write_netcdf)(run.result, path)
             written.append(path)
     return written
+
+
+OUTPUT_LOG = ".robotadapt-outputs"
+"""The log in an output directory of every file the last run into it wrote (one relative path a line)."""
+KNOWN_OUTPUTS = ("metrics.json", "report.html", "report.md")
+"""Top-level names only :func:`run_to_directory` writes: removed even without a log (older versions kept none)."""
+
+
+class OutputLog:
+    """The files a run writes into its output directory, logged *before* each is written.
+
+    The next run into the directory deletes what the log lists (:meth:`clear_previous`), so
+    no result of an earlier run (another scenario's report, figures, time series, a former
+    suite member's ``metrics.json``) survives beside the new results, and nothing the
+    toolkit did not write is touched. Logging before writing means a run killed half-way
+    still has its files listed.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        The output directory (must exist).
+    """
+
+    def __init__(self, out_dir: Path):
+        self.out_dir = Path(out_dir)
+        self.path = self.out_dir / OUTPUT_LOG
+
+    def previous(self) -> list[Path]:
+        """The files the log lists: complete lines with relative paths inside the directory only."""
+        try:
+            text = self.path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            return []
+        listed = []
+        for line in text.split("\n")[:-1]:  # a last line without its newline was cut off by a crash
+            relative = Path(line)
+            if line and not relative.is_absolute() and ".." not in relative.parts and line != OUTPUT_LOG:
+                listed.append(self.out_dir / relative)
+        return listed
+
+    def clear_previous(self, directories=()) -> list[Path]:
+        """Delete the listed files, :data:`KNOWN_OUTPUTS` and leftover ``*.partial`` temporaries; start a new log.
+
+        ``directories`` are further directories (relative or absolute) to clear of
+        temporaries. Directories left empty by the deletions are removed. Returns the files
+        deleted.
+        """
+        listed = self.previous() + [self.out_dir / name for name in KNOWN_OUTPUTS]
+        folders = {self.out_dir} | {path.parent for path in listed} | {self.out_dir / d for d in directories}
+        removed = [path for folder in sorted(folders) for path in remove_partials(folder)]
+        for path in listed:
+            if path.is_symlink() or path.is_file():
+                path.unlink(missing_ok=True)
+                removed.append(path)
+        for folder in sorted({path.parent for path in removed}, key=lambda p: len(p.parts), reverse=True):
+            while folder != self.out_dir and self.out_dir in folder.parents:
+                try:
+                    folder.rmdir()  # only when empty
+                except OSError:
+                    break
+                folder = folder.parent
+        write_text_atomic(self.path, "")
+        return removed
+
+    def record(self, path) -> None:
+        """Add ``path`` (inside the output directory) to the log, before it is written."""
+        relative = Path(path).relative_to(self.out_dir).as_posix()
+        with open(self.path, "a", encoding="utf-8") as log:
+            log.write(relative + "\n")
 
 
 def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | None = None,
@@ -494,7 +587,9 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
     ----------
     config : Scenario or Suite
     out_dir : path-like
-        Created if missing. Stale ``metrics.json`` files are removed first.
+        Created if missing. Every file an earlier run wrote there (logged by
+        :class:`OutputLog`), stale ``metrics.json``/``report.*`` files and leftover
+        ``*.partial`` temporaries are removed first; other files stay.
     progress : callable, optional
         ``progress(done, total, label)``.
     log : callable, optional
@@ -511,7 +606,9 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
     out_dir.mkdir(parents=True, exist_ok=True)
     suite = isinstance(config, Suite)
     scenarios = config.scenarios if suite else (config,)
-    (out_dir / "metrics.json").unlink(missing_ok=True)
+    outputs = OutputLog(out_dir)
+    outputs.clear_previous([Path("figures")] + [Path("timeseries", s.name) for s in scenarios]
+                           + ([Path(s.name) for s in scenarios] if suite else []))
     for scenario in scenarios:
         (out_dir / scenario.name / "metrics.json").unlink(missing_ok=True)
     summary = RunSummary()
@@ -523,14 +620,17 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
         summary.outputs.append(output)
         home = out_dir / scenario.name if suite else out_dir
         resolved = home / "scenario.toml"
+        outputs.record(resolved)
         write_text_atomic(resolved, to_toml(scenario))
         summary.files.append(resolved)
-        summary.files += _write_timeseries(output, scenario.outputs.timeseries, out_dir / "timeseries")
+        summary.files += _write_timeseries(output, scenario.outputs.timeseries, out_dir / "timeseries",
+                                           outputs.record)
         document = scenario_metrics(output)
         summary.failures += [f"{scenario.name}/{name}: {entry['error']}" for name, entry in document["runs"].items()
                              if entry["status"] != "completed"]
         documents[scenario.name] = document
         if suite:
+            outputs.record(home / "metrics.json")
             _write_json(home / "metrics.json", document)
             summary.files.append(home / "metrics.json")
     wants_report = any(s.outputs.report for s in scenarios) if report is None else report
@@ -543,7 +643,7 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
             if log:
                 log(note)
         else:
-            summary.files += write_report(summary.outputs, out_dir)
+            summary.files += write_report(summary.outputs, out_dir, record=outputs.record)
     if suite:
         status = "failed" if any(d["status"] != "completed" for d in documents.values()) else "completed"
         top = {"scenario": config.name, "kind": "suite", "status": status, "scenarios": documents}
@@ -551,6 +651,7 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
             top["failed_runs"] = summary.failures
     else:
         top = documents[config.name]
+    outputs.record(out_dir / "metrics.json")
     _write_json(out_dir / "metrics.json", top)
     summary.files.append(out_dir / "metrics.json")
     return summary

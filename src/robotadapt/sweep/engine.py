@@ -16,27 +16,40 @@
 * **Exactly once.** A chunk's rows reach the disk only through its part file, which is
   renamed into place complete; the final table is built from the part files. A chunk lost
   with a worker is run again by Dask; an interrupted sweep started again with the same
-  ``--out`` skips the chunks whose part file exists. A run with bad values (one the scenario
-  validation or the simulator rejects) becomes a row with ``status = "invalid"`` and the
-  message; a run whose simulation stops early, ``status = "failed"`` with the reason.
+  ``--out`` skips the chunks whose part file exists and is whole (readable, with the chunk's
+  runs; a 0-byte or truncated one is run again, with a note). A run with bad values (one the
+  scenario validation or the simulator rejects) becomes a row with ``status = "invalid"`` and
+  the message; a run whose simulation stops early, ``status = "failed"`` with the reason.
+* **Same sweep.** The manifest's digest covers the base scenario's content (after ``base``
+  inheritance, read once at planning and shipped to the workers), ``sweep.set``, the axes,
+  every option that changes the rows, and the robotadapt version. Resuming with another
+  digest is refused with what changed (``restart=True`` discards the old results instead).
+* **Checked first.** Every axis key must fit the base scenario (a key path that parses,
+  indices that exist, keys the schema knows), and the number of runs, known from the axes'
+  lengths, must not exceed ``max_runs`` (default :data:`MAX_RUNS`, or the environment
+  variable ``ROBOTADAPT_MAX_SWEEP_RUNS``): both before anything runs or is expanded.
 * **Where.** In this process by default; on a Dask cluster (:func:`run_sweep`'s ``client``),
   one task per chunk.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
+import os
+import re
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import equinox as eqx
 import numpy as np
 
 from .._io import atomic_path, write_text_atomic
-from ..config import load
+from ..config import apply_overrides, locate, parse
+from ..config.loading import expand
 from ..errors import ConfigError, RobotadaptError
 from ..sim.batch import Run, simulate_batch, structure_key
 from ..sim.result import STATUS_MESSAGES
@@ -45,19 +58,39 @@ from .spec import SweepSpec
 
 MANIFEST = "manifest.json"
 CHUNKS = "chunks"
+TIMESERIES = "timeseries"
 TABLE = "sweep"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 STATUS_NAMES = {0: "completed"}
 """Row status: ``completed``, ``failed`` (the simulation stopped early) or ``invalid`` (bad values)."""
+MAX_RUNS = 1_000_000
+"""Default largest number of runs of one sweep (``max_runs``; environment ``ROBOTADAPT_MAX_SWEEP_RUNS``)."""
+MAX_RUNS_ENV = "ROBOTADAPT_MAX_SWEEP_RUNS"
+ROW_ERRORS = (RobotadaptError, ValueError, ArithmeticError)
+"""Exceptions that make one run ``invalid`` (bad values: a rejected scenario, an out-of-range integer...).
+
+Anything else (a ``TypeError``, a ``KeyError``...) is a defect, not a bad value: it stops the sweep."""
+PART_COLUMNS = ("run", "point", "controller", "chunk", "status", "reason")
+"""Columns every part file has."""
 
 
 @dataclass(frozen=True)
 class SweepPlan:
-    """Everything a worker needs to run any chunk of a sweep (plain, picklable data)."""
+    """Everything a worker needs to run any chunk of a sweep (plain, picklable data).
+
+    ``points`` is the lazy :class:`~robotadapt.sweep.spec.Points` sequence; ``base`` the base
+    scenario's data after ``base`` inheritance (before ``sweep.set``), read once by
+    :func:`plan_sweep`, so every run sees the same base whatever happens to its file;
+    ``fingerprint`` what the manifest digest covers, part by part (base content, ``sweep.set``,
+    axes, options, robotadapt version; see :attr:`digest`).
+    """
 
     spec: SweepSpec
-    points: tuple
+    points: Sequence
     controllers: tuple
+    base: dict = field(default_factory=dict)
+    base_label: str = ""
+    fingerprint: dict = field(default_factory=dict)
 
     @property
     def run_count(self) -> int:
@@ -66,6 +99,11 @@ class SweepPlan:
     @property
     def chunk_count(self) -> int:
         return math.ceil(self.run_count / self.spec.chunk_size)
+
+    @property
+    def digest(self) -> str:
+        """16 hex digits of SHA-256 over :attr:`fingerprint`."""
+        return _digest(self.fingerprint)
 
     def runs_of(self, chunk: int) -> range:
         size = self.spec.chunk_size
@@ -79,17 +117,95 @@ class SweepPlan:
         point, _ = self.locate(run)
         return {**self.spec.fixed, **self.points[point]}
 
+    def scenario(self, overrides: dict):
+        """The base scenario with ``overrides`` applied and validated (as :func:`robotadapt.config.load`)."""
+        return parse(self.base, self.base_label, overrides)
 
-def plan_sweep(spec: SweepSpec) -> SweepPlan:
-    """Expand the points and resolve the controllers against the base scenario.
+
+def _json_text(data) -> str:
+    return json.dumps(data, sort_keys=True, default=str)
+
+
+def _digest(data) -> str:
+    return hashlib.sha256(_json_text(data).encode()).hexdigest()[:16]
+
+
+def _fingerprint(spec: SweepSpec, base: dict, controllers: tuple) -> dict:
+    """The digests of what decides a sweep's rows, part by part (for the manifest and its messages)."""
+    import robotadapt
+
+    sweep = spec.to_dict()["sweep"]
+    options = {key: sweep[key] for key in ("chunk_size", "samples", "seed", "timeseries")}
+    return {"base": _digest(base), "set": _digest(spec.fixed), "axes": _digest(spec.to_dict()["axes"]),
+            "options": _digest({**options, "controllers": list(controllers)}), "version": robotadapt.__version__}
+
+
+FINGERPRINT_PARTS = {
+    "base": "the base scenario's content (the file {base}, after base inheritance) was edited",
+    "set": "sweep.set changed",
+    "axes": "the axes changed",
+    "options": "the options changed (controllers, chunk_size, samples, seed or timeseries)",
+    "version": "it was written by robotadapt {found}, this is robotadapt {wanted}",
+}
+
+
+def max_runs_limit(max_runs: int | None = None) -> int:
+    """The largest sweep allowed: ``max_runs``, else ``$ROBOTADAPT_MAX_SWEEP_RUNS``, else :data:`MAX_RUNS`.
+
+    Examples
+    --------
+    >>> max_runs_limit(10)
+    10
+    """
+    if max_runs is None:
+        text = os.environ.get(MAX_RUNS_ENV)
+        if text is None:
+            return MAX_RUNS
+        try:
+            max_runs = int(text.strip().replace("_", ""))
+        except ValueError:
+            max_runs = 0
+        if max_runs < 1:
+            raise ConfigError(f"the environment variable {MAX_RUNS_ENV}: expected a positive integer, got {text!r}")
+    if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
+        raise ConfigError(f"max_runs: expected a positive integer, got {max_runs!r}")
+    return max_runs
+
+
+def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None) -> SweepPlan:
+    """Resolve the controllers, check the axis keys and the size, and plan the points (lazily).
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    max_runs : int, optional
+        Refuse a sweep of more runs (points times controllers); default :func:`max_runs_limit`.
 
     Raises
     ------
     ConfigError
         If the base scenario (with ``sweep.set``) is invalid, is a suite or a model comparison,
-        or lacks a selected controller.
+        or lacks a selected controller; if an axis key does not fit the base scenario; if the
+        sweep has more than ``max_runs`` runs.
+
+    Examples
+    --------
+    >>> from robotadapt.sweep import parse_sweep
+    >>> spec = parse_sweep({"sweep": {"base": "thesis-case3", "controllers": ["adaptive"]},
+    ...                     "axes": {"events[0].mass": {"grid": [10.0, 225.0, 3]}}})
+    >>> plan = plan_sweep(spec)
+    >>> plan.run_count, plan.points[2]
+    (3, {'events[0].mass': 225.0})
     """
-    base = load(spec.base, dict(spec.fixed))
+    limit = max_runs_limit(max_runs)
+    path, label = locate(spec.base)
+    data = expand(path, label)
+    try:
+        base = parse(data, label, dict(spec.fixed))
+    except ConfigError as error:
+        if not spec.fixed:
+            raise
+        raise ConfigError(f"{spec.source}: sweep.set {sorted(spec.fixed)} on the base scenario: {error}") from None
     if not hasattr(base, "controllers"):
         raise ConfigError(f"{spec.source}: sweep.base {spec.base!r} is a suite; a sweep varies one scenario")
     if base.kind != "simulation" or not base.controllers:
@@ -100,7 +216,62 @@ def plan_sweep(spec: SweepSpec) -> SweepPlan:
     if missing:
         raise ConfigError(f"{spec.source}: sweep.controllers: {missing} are not controllers of {spec.base!r}; "
                           f"it has {list(names)}")
-    return SweepPlan(spec, tuple(spec.points()), tuple(selected))
+    runs = spec.point_count * len(selected)
+    if runs > limit:
+        lengths = " x ".join(f"{axis.key} {axis.length}" for axis in spec.axes if axis.kind != "random")
+        factors = [lengths] if lengths else []
+        factors += [f"samples {spec.samples}"] if spec.samples > 1 else []
+        factors.append(f"{len(selected)} controller(s)")
+        raise ConfigError(f"{spec.source}: the sweep has {runs:,} runs ({' x '.join(factors)}), more than the limit "
+                          f"of {limit:,}; shrink the axes, or raise the limit (run_sweep(max_runs={runs}) or the "
+                          f"environment variable {MAX_RUNS_ENV}={runs})")
+    for axis in spec.axes:
+        _check_axis_key(spec, axis, data, label)
+    return SweepPlan(spec, spec.lazy_points(), tuple(selected), base=data, base_label=label,
+                     fingerprint=_fingerprint(spec, data, tuple(selected)))
+
+
+_UNKNOWN_KEYS = re.compile(r"unknown key\(s\) (.+?); the keys of")
+_UNKNOWN_NAMES = re.compile(r"(\S+): unknown [\w ]*?\(s\) \[(.*?)\]")
+
+
+def _unknown_paths(message: str) -> list[str]:
+    """The key paths a scenario-validation message reports as unknown.
+
+    Two forms: ``unknown key(s) a.b, a.c; the keys of ...`` (any table) and
+    ``a.parameters: unknown ...(s) ['name', ...]`` (tables keyed by name, e.g. SAM parameters).
+    """
+    paths = []
+    match = _UNKNOWN_KEYS.search(message)
+    if match:
+        paths += match.group(1).split(", ")
+    match = _UNKNOWN_NAMES.search(message)
+    if match:
+        paths += [f"{match.group(1)}.{name.strip().strip(chr(39))}" for name in match.group(2).split(",")]
+    return paths
+
+
+def _check_axis_key(spec: SweepSpec, axis, data: dict, label: str) -> None:
+    """Raise if ``axis.key`` cannot address the base scenario: it does not parse, an index is out of range,
+    a step is not a table, or the schema has no such key. A value the key rejects is left to its run."""
+    where = f"{spec.source}: axes.{axis.key!r}"
+    probe = axis.values[0] if axis.kind == "list" else axis.arguments[0]   # a grid's start, a law's low or mean
+    overrides = {**spec.fixed, axis.key: probe}
+    try:
+        applied = apply_overrides(data, overrides)
+    except ConfigError as error:
+        raise ConfigError(f"{where}: the key does not fit the base scenario {label}: {error}; an axis key is a "
+                          f"key path of the base scenario, as `robotadapt run --set` takes (`robotadapt show "
+                          f"{spec.base}` prints them)") from None
+    try:
+        parse(applied, label)
+    except ConfigError as error:
+        key = axis.key
+        for path in _unknown_paths(str(error)):
+            if key == path or key.startswith((path + ".", path + "[")):
+                raise ConfigError(f"{where}: the base scenario {label} has no key {path!r}: {error}") from None
+    except ROW_ERRORS:
+        pass   # a valid key with a bad value: that run's row says so
 
 
 # ---------------------------------------------------------------------------------------------
@@ -121,22 +292,18 @@ def _cached(kind, key, build):
     return _CACHE[full]
 
 
-def _json_key(data) -> str:
-    return json.dumps(data, sort_keys=True, default=str)
-
-
 def _pieces(scenario, spec):
     """The simulator inputs of one controller of a scenario, built as ``robotadapt run`` builds them."""
     from ..study import runner
 
     data = scenario.to_dict()
-    plant = _cached("plant", _json_key(data["plant"]), lambda: runner.build_plant(scenario))
-    reference = _cached("reference", _json_key([data["reference"], data["simulation"]["duration"],
+    plant = _cached("plant", _json_text(data["plant"]), lambda: runner.build_plant(scenario))
+    reference = _cached("reference", _json_text([data["reference"], data["simulation"]["duration"],
                                                 data["simulation"]["dt"]]),
                         lambda: runner.build_reference(scenario))
     events = data.get("events", [])
-    schedule = _cached("schedule", _json_key([data["plant"], events]), lambda: runner.build_schedule(scenario, plant))
-    controller = _cached("controller", _json_key([data["plant"], spec.to_dict()]),
+    schedule = _cached("schedule", _json_text([data["plant"], events]), lambda: runner.build_schedule(scenario, plant))
+    controller = _cached("controller", _json_text([data["plant"], spec.to_dict()]),
                          lambda: runner.build_controller(scenario, spec))
     options = runner.build_run_options(scenario)
     sensor = options.pop("sensor")
@@ -166,7 +333,7 @@ class ChunkOutput:
 
 
 def _axis_value(value):
-    return json.dumps(value) if isinstance(value, (list, tuple, dict)) else value
+    return json.dumps(value, default=str) if isinstance(value, (list, tuple, dict)) else value
 
 
 def _base_row(plan: SweepPlan, chunk: int, run: int) -> dict:
@@ -193,12 +360,11 @@ def run_chunk(plan: SweepPlan, chunk: int) -> ChunkOutput:
         _, name = plan.locate(run)
         try:
             overrides = plan.overrides(run)
-            scenario = _cached("scenario", _json_key([plan.spec.base, overrides]),
-                               lambda: load(plan.spec.base, overrides))
+            scenario = _cached("scenario", _json_text([plan.digest, overrides]), lambda: plan.scenario(overrides))
             spec = next(c for c in scenario.controllers if c.name == name)
             pieces = _pieces(scenario, spec)
             key = (structure_key(pieces[0], pieces[1], pieces[2]), id(pieces[1]), pieces[3], pieces[4])
-        except (RobotadaptError, ValueError, TypeError) as error:
+        except ROW_ERRORS as error:
             rows[run] = _invalid(row, error)
             continue
         rows[run] = row
@@ -217,7 +383,7 @@ def _simulate_group(plan, members, rows, series):
     try:
         out = simulate_batch(runs, reference, sensor=sensor, substeps=substeps, summary=wanted,
                              batch_size=plan.spec.chunk_size)
-    except (RobotadaptError, ValueError, TypeError, FloatingPointError) as error:
+    except ROW_ERRORS as error:
         if len(members) == 1:
             rows[members[0][0]] = _invalid(rows[members[0][0]], error)
             return
@@ -283,7 +449,7 @@ def write_part(out: Path, output: ChunkOutput) -> Path:
 
     if output.series:
         for run, columns in output.series.items():
-            path = out / "timeseries" / f"run-{run:06d}.csv"
+            path = out / TIMESERIES / f"run-{run:06d}.csv"
             names = list(columns)
             data = np.column_stack([np.asarray(columns[name], dtype=float) for name in names])
             with atomic_path(path) as temporary:
@@ -295,29 +461,110 @@ def write_part(out: Path, output: ChunkOutput) -> Path:
 
 
 def _manifest(plan: SweepPlan) -> dict:
-    return {"format": FORMAT_VERSION, "digest": plan.spec.digest(), "name": plan.spec.name,
-            "sweep": plan.spec.to_dict(), "controllers": list(plan.controllers), "points": len(plan.points),
-            "runs": plan.run_count, "chunk_size": plan.spec.chunk_size, "chunks": plan.chunk_count}
+    return {"format": FORMAT_VERSION, "digest": plan.digest, "fingerprint": plan.fingerprint, "name": plan.spec.name,
+            "base": plan.base_label, "sweep": plan.spec.to_dict(), "controllers": list(plan.controllers),
+            "points": len(plan.points), "runs": plan.run_count, "chunk_size": plan.spec.chunk_size,
+            "chunks": plan.chunk_count}
 
 
-def _check_manifest(out: Path, plan: SweepPlan) -> None:
+def _changes(found: dict, plan: SweepPlan) -> list[str]:
+    """What differs between the sweep that wrote manifest ``found`` and ``plan``, in words."""
+    old = found.get("fingerprint")
+    if found.get("format") != FORMAT_VERSION or not isinstance(old, dict):
+        return [f"it was written by an older robotadapt (manifest format {found.get('format')!r}), whose digest did "
+                f"not cover the base scenario's content, so its rows cannot be trusted to match"]
+    wanted = plan.fingerprint
+    changes = [text.format(base=plan.base_label, found=old.get(part), wanted=wanted[part])
+               for part, text in FINGERPRINT_PARTS.items() if old.get(part) != wanted[part]]
+    return changes or [f"its digest {found.get('digest')!r} differs from this sweep's {plan.digest!r}"]
+
+
+def _outputs(out: Path) -> list[Path]:
+    """The files a sweep writes into ``out`` (and temporaries of them left by a killed process)."""
+    names = [MANIFEST, f"{TABLE}.parquet", f"{TABLE}.csv"]
+    paths = [out / name for name in names] + [path for name in names for path in out.glob(f".{name}.*.partial")]
+    for folder, pattern in ((CHUNKS, "chunk-*.parquet"), (TIMESERIES, "run-*.csv")):
+        paths += sorted((out / folder).glob(pattern)) + sorted((out / folder).glob(f".{pattern}.*.partial"))
+    return [path for path in paths if path.is_file()]
+
+
+def _remove_stale_temporaries(out: Path, age: float = 60.0) -> None:
+    """Delete the temporaries (``.NAME.*.partial``) of a killed sweep, older than ``age`` seconds."""
+    now = time.time()
+    for path in _outputs(out):
+        if path.name.endswith(".partial") and now - path.stat().st_mtime > age:
+            path.unlink(missing_ok=True)
+
+
+def _check_manifest(out: Path, plan: SweepPlan, restart: bool = False) -> None:
+    """Write the manifest, or check that the one in ``out`` is this sweep's (``restart``: discard the old results)."""
     path = out / MANIFEST
-    wanted = _manifest(plan)
-    if path.exists():
+    advice = (f"use a new --out directory, delete {out}, or start again with restart=True (robotadapt sweep "
+              f"--restart), which deletes the old results")
+    if restart:
+        for old in _outputs(out):
+            old.unlink(missing_ok=True)
+    elif path.exists():
         try:
             found = json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError:
-            found = {}
-        if found.get("digest") != wanted["digest"] or found.get("runs") != wanted["runs"]:
-            raise ConfigError(f"{out} holds another sweep (manifest digest {found.get('digest')!r}, this sweep "
-                              f"{wanted['digest']!r}); use a new --out directory or delete {path}")
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+            raise ConfigError(f"{path}: the manifest of the sweep in {out} is unreadable ({error}); {advice}") from None
+        if not isinstance(found, dict):
+            raise ConfigError(f"{path}: the manifest of the sweep in {out} is not a JSON object; {advice}")
+        if found.get("digest") != plan.digest or found.get("runs") != plan.run_count:
+            raise ConfigError(f"{out} holds another sweep's results (manifest digest {found.get('digest')!r}, "
+                              f"this sweep {plan.digest!r}): {'; '.join(_changes(found, plan))}. Resuming would mix "
+                              f"its rows with this sweep's: {advice}")
+        _remove_stale_temporaries(out)
         return
-    write_text_atomic(path, json.dumps(wanted, indent=2) + "\n")
+    else:
+        parts = sorted((out / CHUNKS).glob("chunk-*.parquet"))
+        if parts:
+            raise ConfigError(f"{out} holds {len(parts)} part file(s) in {CHUNKS}/ but no {MANIFEST}, so which sweep "
+                              f"wrote them cannot be told; {advice}")
+    write_text_atomic(path, json.dumps(_manifest(plan), indent=2) + "\n")
+
+
+def _part_problem(path: Path, runs: range) -> str | None:
+    """Why the part file ``path`` cannot stand for the chunk of ``runs`` (``None`` when it can)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except (OSError, ValueError, pa.ArrowException) as error:
+        size = path.stat().st_size if path.exists() else 0
+        return f"unreadable ({size} bytes: {type(error).__name__}: {error})"
+    missing = [name for name in PART_COLUMNS if name not in table.column_names]
+    if missing:
+        return f"lacks the column(s) {missing}"
+    if table.num_rows != len(runs) or table.column("run").to_pylist() != list(runs):
+        return f"holds {table.num_rows} rows, not the runs {runs.start}..{runs.stop - 1}"
+    return None
+
+
+def inspect_parts(out: Path, plan: SweepPlan) -> tuple[list[int], list[str]]:
+    """The chunks still to run and a note for every part file that is there but unusable.
+
+    A part file counts when it is readable Parquet with the chunk's runs, in order, and the
+    columns of every part (:data:`PART_COLUMNS`); a 0-byte, truncated or foreign one is run again.
+    """
+    pending, notes = [], []
+    for chunk in range(plan.chunk_count):
+        path = _part_path(out, chunk)
+        if not path.exists():
+            pending.append(chunk)
+            continue
+        problem = _part_problem(path, plan.runs_of(chunk))
+        if problem is not None:
+            pending.append(chunk)
+            notes.append(f"{path}: {problem}; chunk {chunk} runs again")
+    return pending, notes
 
 
 def pending_chunks(out: Path, plan: SweepPlan) -> list[int]:
-    """Chunks without a part file (what a resumed sweep still runs)."""
-    return [chunk for chunk in range(plan.chunk_count) if not _part_path(out, chunk).exists()]
+    """Chunks without a usable part file (what a resumed sweep still runs; see :func:`inspect_parts`)."""
+    return inspect_parts(out, plan)[0]
 
 
 def collect(out: Path, plan: SweepPlan):
@@ -340,7 +587,7 @@ def collect(out: Path, plan: SweepPlan):
 
 @dataclass
 class SweepSummary:
-    """What :func:`run_sweep` did."""
+    """What :func:`run_sweep` did; ``notes`` says what it found and repaired (e.g. a truncated part file)."""
 
     out: Path
     runs: int
@@ -348,6 +595,7 @@ class SweepSummary:
     chunks_skipped: int
     seconds: float
     table: object = None
+    notes: tuple = ()
 
     @property
     def problems(self):
@@ -356,8 +604,8 @@ class SweepSummary:
 
 
 def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int], None] | None = None,
-              retries: int = 3) -> SweepSummary:
-    """Run a sweep into ``out`` (resuming what a previous run left), locally or on a Dask cluster.
+              retries: int = 3, max_runs: int | None = None, restart: bool = False) -> SweepSummary:
+    """Run a sweep into ``out`` (resuming what a previous run of the same sweep left), locally or on Dask.
 
     Parameters
     ----------
@@ -369,18 +617,37 @@ def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int
     progress : callable, optional
         ``progress(done_chunks, total_chunks)``, after every chunk (and once at the start).
     retries : int
-        Times Dask reruns a chunk whose task raised (a crashed worker is rescheduled anyway).
+        Times Dask reruns a chunk whose task raised (a crashed worker is rescheduled anyway); >= 0.
+    max_runs : int, optional
+        Refuse a sweep of more runs (default :func:`max_runs_limit`: ``$ROBOTADAPT_MAX_SWEEP_RUNS``
+        or :data:`MAX_RUNS`).
+    restart : bool
+        Delete the results of any previous sweep in ``out`` (manifest, part files, tables, time
+        series) and run everything; without it a different sweep's results make this an error.
 
     Returns
     -------
     SweepSummary
+
+    Raises
+    ------
+    ConfigError
+        For a bad argument, a sweep that does not fit its base or is too large (:func:`plan_sweep`),
+        or an ``out`` that is a file or holds another sweep's results (what changed, and what to do).
     """
     started = time.perf_counter()
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ConfigError(f"retries: expected an integer >= 0 (times a chunk whose task raised is rerun), "
+                          f"got {retries!r}")
+    if not isinstance(restart, bool):
+        raise ConfigError(f"restart: expected True or False, got {restart!r}")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{out}: the sweep's output directory is a file; give a directory (new or a sweep's)")
+    plan = plan_sweep(spec, max_runs=max_runs)
     out.mkdir(parents=True, exist_ok=True)
-    plan = plan_sweep(spec)
-    _check_manifest(out, plan)
-    pending = pending_chunks(out, plan)
+    _check_manifest(out, plan, restart)
+    pending, notes = inspect_parts(out, plan)
     done = plan.chunk_count - len(pending)
     if progress:
         progress(done, plan.chunk_count)
@@ -393,7 +660,7 @@ def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int
     else:
         from distributed import as_completed
 
-        futures = [client.submit(run_chunk, plan, chunk, key=f"robotadapt-sweep-{spec.digest()}-chunk-{chunk:05d}",
+        futures = [client.submit(run_chunk, plan, chunk, key=f"robotadapt-sweep-{plan.digest}-chunk-{chunk:05d}",
                                  retries=retries, pure=False) for chunk in pending]
         for future in as_completed(futures):
             write_part(out, future.result())
@@ -404,4 +671,4 @@ def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int
     table = collect(out, plan)
     return SweepSummary(out=out, runs=plan.run_count, chunks_run=len(pending),
                         chunks_skipped=plan.chunk_count - len(pending), seconds=time.perf_counter() - started,
-                        table=table)
+                        table=table, notes=tuple(notes))

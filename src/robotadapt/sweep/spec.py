@@ -25,21 +25,25 @@ Grid and list axes combine as a Cartesian product, in the order written; every p
 gets ``samples`` draws of the random axes (``uniform``, ``loguniform`` and ``integers`` take
 ``low``/``high``, ``high`` exclusive for integers; ``normal`` takes ``mean``/``std``), drawn
 with ``numpy.random.default_rng(seed)`` axis by axis, so a sweep file always expands to the
-same points.
+same points. A sweep needs at least one axis (``robotadapt run`` runs the base alone).
+
+The number of points is known from the axes' lengths without expanding them
+(:attr:`SweepSpec.point_count`); :meth:`SweepSpec.lazy_points` gives them one at a time, so a
+sweep's size can be checked before anything is allocated (:func:`robotadapt.sweep.plan_sweep`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import itertools
-import json
-import tomllib
+import functools
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..config import builtin_names
+from ..config.loading import read_toml
 from ..errors import ConfigError
 
 DISTRIBUTIONS = {"uniform": ("low", "high"), "loguniform": ("low", "high"), "normal": ("mean", "std"),
@@ -52,8 +56,9 @@ DEFAULT_CHUNK_SIZE = 64
 class Axis:
     """One swept key: ``kind`` is ``"grid"``, ``"list"`` or ``"random"``.
 
-    ``values`` holds the grid's or the list's values; ``distribution`` and ``arguments`` a
-    random axis's law.
+    ``values`` holds a list's values; ``arguments`` a grid's ``(start, stop, count, scale)``
+    or a random axis's two parameters (``distribution`` names its law). A grid's values are
+    computed on demand (:meth:`product_values`), so a huge count costs nothing until used.
     """
 
     key: str
@@ -62,10 +67,33 @@ class Axis:
     distribution: str | None = None
     arguments: tuple = ()
 
+    @property
+    def length(self) -> int | None:
+        """Number of values of a grid or list axis (``None`` for a random axis)."""
+        if self.kind == "grid":
+            return self.arguments[2]
+        return len(self.values) if self.kind == "list" else None
+
+    def product_values(self):
+        """The values of a grid (float64 array, shape ``(count,)``) or list axis (tuple)."""
+        if self.kind == "grid":
+            return _grid_values(*self.arguments)
+        return self.values
+
     def to_dict(self) -> dict:
         if self.kind == "random":
             return {"random": self.distribution, **dict(zip(DISTRIBUTIONS[self.distribution], self.arguments))}
+        if self.kind == "grid":
+            start, stop, count, scale = self.arguments
+            return {"grid": [_plain(start), _plain(stop), count], "scale": scale}
         return {"list": [_plain(v) for v in self.values]}
+
+
+@functools.lru_cache(maxsize=64)
+def _grid_values(start, stop, count, scale):
+    values = np.geomspace(start, stop, count) if scale == "log" else np.linspace(start, stop, count)
+    values.setflags(write=False)
+    return values
 
 
 def _plain(value):
@@ -93,20 +121,21 @@ class SweepSpec:
     fixed: dict = field(default_factory=dict)
     source: str = "<sweep>"
 
+    @property
+    def point_count(self) -> int:
+        """Number of points: the product of the grid and list axes' lengths times ``samples`` (nothing expanded)."""
+        return math.prod(axis.length for axis in self.axes if axis.kind != "random") * self.samples
+
+    def lazy_points(self) -> Points:
+        """The points as a lazy sequence: ``len`` is :attr:`point_count`, item ``i`` is built when asked for."""
+        return Points(self)
+
     def points(self) -> list[dict]:
-        """Every point as ``{key path: value}``, grid/list product first, then the random draws."""
-        product_axes = [axis for axis in self.axes if axis.kind != "random"]
-        random_axes = [axis for axis in self.axes if axis.kind == "random"]
-        product = list(itertools.product(*[axis.values for axis in product_axes])) or [()]
-        count = len(product) * self.samples
-        rng = np.random.default_rng(self.seed)
-        draws = {axis.key: _draw(rng, axis, count) for axis in random_axes}
-        points = []
-        for index in range(count):
-            point = {axis.key: _plain(value) for axis, value in zip(product_axes, product[index // self.samples])}
-            point.update({key: _plain(values[index]) for key, values in draws.items()})
-            points.append(point)
-        return points
+        """Every point as ``{key path: value}``, grid/list product first, then the random draws.
+
+        This expands all :attr:`point_count` points; :meth:`lazy_points` builds them one at a time.
+        """
+        return list(self.lazy_points())
 
     def to_dict(self) -> dict:
         return {"sweep": {"name": self.name, "base": self.base, "controllers": list(self.controllers or []),
@@ -114,9 +143,59 @@ class SweepSpec:
                           "timeseries": self.timeseries, "set": dict(self.fixed)},
                 "axes": {axis.key: axis.to_dict() for axis in self.axes}}
 
-    def digest(self) -> str:
-        """A fingerprint of everything that decides the runs (not the output options' paths)."""
-        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+class Points(Sequence):
+    """The points of a sweep, built on demand (a :class:`collections.abc.Sequence` of dicts).
+
+    Point ``i`` is product point ``i // samples`` (the grid and list axes as
+    :func:`itertools.product` orders them: the last axis varies fastest) with the ``i``-th draw
+    of every random axis. The draws, one array of :attr:`SweepSpec.point_count` numbers per
+    random axis, are made on first use and shared by every ``Points`` of the same axes in a
+    process; nothing else is stored, so a plan pickles small.
+
+    Examples
+    --------
+    >>> spec = parse_sweep({"sweep": {"base": "thesis-case3"},
+    ...                     "axes": {"a": [1, 2, 3], "b": {"grid": [0.0, 1.0, 2]}}})
+    >>> points = spec.lazy_points()
+    >>> len(points), points[4]
+    (6, {'a': 3, 'b': 0.0})
+    """
+
+    def __init__(self, spec: SweepSpec):
+        self.spec = spec
+        self._product_axes = tuple(axis for axis in spec.axes if axis.kind != "random")
+        self._random_axes = tuple(axis for axis in spec.axes if axis.kind == "random")
+        self._count = spec.point_count
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self._count))]
+        if index < 0:
+            index += self._count
+        if not 0 <= index < self._count:
+            raise IndexError(f"point {index} of a sweep of {self._count} points")
+        remainder = index // self.spec.samples
+        positions = []
+        for axis in reversed(self._product_axes):
+            remainder, position = divmod(remainder, axis.length)
+            positions.append(position)
+        point = {axis.key: _plain(axis.product_values()[position])
+                 for axis, position in zip(self._product_axes, reversed(positions))}
+        if self._random_axes:
+            draws = _random_draws(self.spec.seed, self._count, self._random_axes)
+            point.update({axis.key: _plain(values[index]) for axis, values in zip(self._random_axes, draws)})
+        return point
+
+
+@functools.lru_cache(maxsize=4)
+def _random_draws(seed: int, count: int, axes: tuple) -> tuple:
+    """One array of ``count`` draws per random axis, drawn axis by axis from ``default_rng(seed)``."""
+    rng = np.random.default_rng(seed)
+    return tuple(_draw(rng, axis, count) for axis in axes)
 
 
 def _draw(rng, axis, count):
@@ -131,8 +210,15 @@ def _draw(rng, axis, count):
 
 
 def _number(value, where):
+    """``value`` if it is a finite number a float64 holds (the axes' values are computed in float64)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{where}: expected a number, got {value!r}")
+    try:
+        finite = math.isfinite(float(value))
+    except OverflowError:
+        finite = False
+    if not finite:
+        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
     return value
 
 
@@ -161,14 +247,13 @@ def _axis(key, spec, where) -> Axis:
             raise ConfigError(f"{where}: scale must be \"linear\" or \"log\", got {scale!r}")
         if scale == "log" and not (start > 0 and stop > 0):
             raise ConfigError(f"{where}: a log grid needs positive start and stop, got {start!r}, {stop!r}")
-        values = np.geomspace(start, stop, count) if scale == "log" else np.linspace(start, stop, count)
-        return Axis(key, "grid", tuple(float(v) for v in values))
+        return Axis(key, "grid", arguments=(start, stop, count, scale))
     if kind == "list":
         if set(spec) != {"list"} or not isinstance(spec["list"], list) or not spec["list"]:
             raise ConfigError(f"{where}: a list axis is {{ list = [value, ...] }} with at least one value, got {spec!r}")
         return Axis(key, "list", tuple(spec["list"]))
     distribution = spec["random"]
-    if distribution not in DISTRIBUTIONS:
+    if not isinstance(distribution, str) or distribution not in DISTRIBUTIONS:
         raise ConfigError(f"{where}: random must be one of {sorted(DISTRIBUTIONS)}, got {distribution!r}")
     names = DISTRIBUTIONS[distribution]
     unknown = sorted(set(spec) - {"random", *names})
@@ -176,8 +261,13 @@ def _axis(key, spec, where) -> Axis:
     if unknown or missing:
         raise ConfigError(f"{where}: a {distribution} axis takes {names}; missing {missing}, unknown {unknown}")
     a, b = (_number(spec[name], f"{where}.{name}") for name in names)
+    if distribution == "integers" and not all(isinstance(v, int) and -2**63 <= v <= 2**63 for v in (a, b)):
+        raise ConfigError(f"{where}: an integers axis needs integer low and high in [-2**63, 2**63], "
+                          f"got low = {a!r}, high = {b!r}")
     if distribution in ("uniform", "loguniform", "integers") and not a < b:
         raise ConfigError(f"{where}: needs low < high, got low = {a!r}, high = {b!r}")
+    if distribution == "uniform" and not math.isfinite(float(b) - float(a)):
+        raise ConfigError(f"{where}: high - low must be a finite float64, got low = {a!r}, high = {b!r}")
     if distribution == "loguniform" and a <= 0:
         raise ConfigError(f"{where}: loguniform needs low > 0, got {a!r}")
     if distribution == "normal" and b < 0:
@@ -233,6 +323,10 @@ def parse_sweep(data: dict, source: str = "<sweep>", base_dir: Path | None = Non
     if integers["samples"] > 1 and not any(axis.kind == "random" for axis in axes):
         raise ConfigError(f"{source}: sweep.samples = {integers['samples']} repeats identical runs: there is no "
                           f"random axis; remove samples or add one")
+    if not axes:
+        raise ConfigError(f"{source}: the sweep has no axes: add an [axes] table with at least one "
+                          f"\"key.path\" = {{ grid = [start, stop, count] }} (or list, random), or run the base "
+                          f"scenario alone with `robotadapt run {head['base']}`")
     name = head.get("name", Path(source).stem if source != "<sweep>" else "sweep")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"{source}: sweep.name: expected a non-empty string, got {name!r}")
@@ -246,7 +340,8 @@ def load_sweep(path) -> SweepSpec:
     Raises
     ------
     ConfigError
-        Naming the file, the key and what is expected.
+        Naming the file, the key and what is expected; also for a file that is missing, not a
+        regular file, not UTF-8 or not TOML (:func:`robotadapt.config.loading.read_toml`).
 
     Examples
     --------
@@ -257,10 +352,5 @@ def load_sweep(path) -> SweepSpec:
     [10.0, 117.5, 225.0]
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    data = read_toml(path, str(path), what="sweep file")
     return parse_sweep(data, str(path), base_dir=path.parent)

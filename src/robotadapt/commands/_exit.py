@@ -1,0 +1,53 @@
+"""Exit statuses of the ``robotadapt`` command line, shared by :func:`robotadapt.cli.main` and every command.
+
+========  ==========================  ============================================================
+ status    name                        meaning
+========  ==========================  ============================================================
+ 0         :data:`OK`                  everything ran and every run completed
+ 1         :data:`SIMULATION_FAILED`   a simulation stopped early (``robotadapt run``), or a sweep
+                                       had failed or invalid rows (``robotadapt sweep``)
+ 2         :data:`BAD_INPUT`           bad input: an invalid scenario, sweep file, option or output
+                                       directory (any :class:`~robotadapt.errors.RobotadaptError`
+                                       other than :class:`~robotadapt.errors.SimulationError`)
+ 3         :data:`INTERNAL_ERROR`      an unexpected exception: a bug in robotadapt (one line on
+                                       stderr; the traceback with ``ROBOTADAPT_DEBUG=1``)
+ 130       :data:`INTERRUPTED`         interrupted (Ctrl-C)
+========  ==========================  ============================================================
+
+The table of every bad-input class and its message is ``docs/errors.md``.
+
+Examples
+--------
+>>> from robotadapt.errors import ConfigError, SimulationError
+>>> [status_of(e) for e in (SimulationError("x"), ConfigError("x"), KeyError("x"), KeyboardInterrupt())]
+[1, 2, 3, 130]
+"""
+
+from __future__ import annotations
+
+from ..errors import RobotadaptError, SimulationError
+
+OK = 0
+"""Success: every run completed."""
+SIMULATION_FAILED = 1
+"""A simulation stopped early, or a sweep had failed or invalid rows."""
+BAD_INPUT = 2
+"""Bad input: a :class:`~robotadapt.errors.RobotadaptError` other than a simulation failure (argparse too)."""
+INTERNAL_ERROR = 3
+"""An unexpected exception: a bug in robotadapt."""
+INTERRUPTED = 130
+"""Interrupted by Ctrl-C (128 + SIGINT, the shell's convention)."""
+
+DEBUG_VARIABLE = "ROBOTADAPT_DEBUG"
+"""Environment variable: set to ``1`` to get the full traceback of an internal error."""
+
+
+def status_of(error: BaseException) -> int:
+    """The exit status for an exception that ended a command (see the module's table)."""
+    if isinstance(error, KeyboardInterrupt):
+        return INTERRUPTED
+    if isinstance(error, SimulationError):
+        return SIMULATION_FAILED
+    if isinstance(error, RobotadaptError):
+        return BAD_INPUT
+    return INTERNAL_ERROR
