@@ -531,3 +531,21 @@ def test_cli_derive_unknown_model(capsys):
     assert main(["derive", "sam-huge"]) != 0
     err = capsys.readouterr().err
     assert "sam-huge" in err and "sam-simple" in err and "sam-complex" in err
+
+
+def test_cli_derive_builtin_robot_matches_the_numeric_dynamics(capsys):
+    """``robotadapt derive --builtin planar_2r``: the printed G and M, evaluated, equal the library's."""
+    import robotadapt as ra
+
+    assert main(["derive", "--builtin", "planar_2r", "--simplify"]) == 0
+    out = capsys.readouterr().out
+    t1, t2 = s("theta_1"), s("theta_2")
+    q = np.array([0.4, -1.1])
+    values = {t1: q[0], t2: q[1]}
+    chain = ra.robot("planar_2r")
+    G = [float(_line(out, name).subs(values)) for name in ("G1", "G2")]
+    M = [float(_line(out, name).subs(values)) for name in ("M11", "M12", "M22")]
+    np.testing.assert_allclose(G, ra.gravity_vector(chain, q), rtol=1e-12)
+    np.testing.assert_allclose(M, np.asarray(ra.mass_matrix(chain, q))[[0, 0, 1], [0, 1, 1]], rtol=1e-12)
+    assert main(["derive", "--builtin", "no-such-arm"]) == 2
+    assert "the built-in robots are ['planar_2r', 'puma560', 'ur5']" in capsys.readouterr().err

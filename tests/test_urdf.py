@@ -246,10 +246,3 @@ def test_urdf_chain_matches_pinocchio(case, tmp_path):
     compare(f"{label}: rnea", ra.rnea(chain, q, qd, qdd), np.array(tau), rtol=1e-10)
     compare(f"{label}: mass matrix", ra.mass_matrix(chain, q), np.array(mass), rtol=1e-10)
     compare(f"{label}: gravity", ra.gravity_vector(chain, q), np.array(gravity), rtol=1e-10)
-
-
-def test_symbolic_derivation_refuses_placement_links_clearly():
-    from robotadapt.dynamics.symbolic import symbolic_chain
-
-    with pytest.raises(ra.ModelError, match="placed by general transforms"):
-        symbolic_chain(ra.robots.robot("ur5"))

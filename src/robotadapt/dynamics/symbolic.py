@@ -24,6 +24,32 @@ hands the recursion only integers and symbols: every non-integer number of the c
 every non-integer ``sin``/``cos`` of a constant angle) is replaced by a placeholder symbol for
 the recursion, the integer-valued floats of the result are made integers (exact), and the
 placeholders are substituted back.
+
+Placed links. A link placed by a general transform (:meth:`robotadapt.Link.from_placement`,
+every link of :func:`robotadapt.load_urdf`) goes through the same recursion as a
+:class:`~robotadapt.dynamics.rnea.Placement` of exact sympy numbers:
+
+* its rotation becomes ``Rz(yaw) Ry(pitch) Rx(roll)`` of exact angles (:func:`exact_rotation`:
+  multiples of pi, else the shortest decimal that rounds to the angle, so ``rpy="0.3 0 0"`` gives
+  the entries ``cos(3/10)``, ``sin(3/10)``) when that matrix reproduces the link's rotation to
+  ``4 * angle_tolerance``, else the exact decimals of its nine entries. The UR5's
+  ``rpy="0 1.570796325 0"`` is *not* ``pi/2`` (it is 1.8e-9 away) and stays
+  ``62831853/40000000``, unless ``angle_tolerance`` is raised above that;
+* its axis becomes an exact unit vector of small integer ratios (``(0, 1, 1) -> (0, sqrt(2)/2,
+  sqrt(2)/2)``, :func:`exact_axis`) when one is that close, else the exact decimals of its
+  components;
+* its translation becomes the exact decimals it was written as (:func:`exact_number`), a
+  component within :data:`LENGTH_TOLERANCE` of zero becoming zero.
+
+Exact numbers rather than ``sympy.Float``: a Float would make the result inexact (see
+"Exactness" above), and the cos of a URDF's ``rpy = pi/2`` is ``6.1e-17`` in floating point,
+which as a Float would keep a spurious term in every entry it touches, while the exact
+rotation has a true zero there. The snap is checked against the float placement, so the
+exact chain never differs from the numeric one by more than the tolerance; nothing is
+guessed (``nsimplify`` could invent a closed form for an arbitrary float, which this never
+does). In ``parameters="symbolic"`` the placements stay numbers (the bodies and gravity
+become symbols); name the translation components ``tx_<label>, ty_<label>, tz_<label>`` in a
+mapping to make them symbols.
 """
 
 from __future__ import annotations
@@ -39,10 +65,10 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelError
-from ..model.chain import JOINT_KINDS, Chain
+from ..model.chain import JOINT_KINDS, Chain, rotation_to_rpy
 from ..model.inertia import standard_parameters
 from .kinematics import frame_poses
-from .rnea import newton_euler
+from .rnea import Placement, newton_euler
 
 ANGLE_TOLERANCE = 1e-12
 """Largest distance (rad) at which a DH angle is taken to be an exact rational multiple of pi."""
@@ -52,6 +78,7 @@ ANGLE_MAX_DENOMINATOR = 12
 _COM_FIELDS = ("cx", "cy", "cz")
 _INERTIA_FIELDS = (("Ixx", 0, 0), ("Ixy", 0, 1), ("Ixz", 0, 2), ("Iyy", 1, 1), ("Iyz", 1, 2), ("Izz", 2, 2))
 _GRAVITY_FIELDS = ("g_x", "g_y", "g_z")
+_TRANSLATION_FIELDS = ("tx", "ty", "tz")
 _SYMBOL_NAME = re.compile(r"^(-?)([A-Za-z][A-Za-z0-9_]*)$")
 
 
@@ -122,6 +149,105 @@ def exact_angle(value, tolerance: float = ANGLE_TOLERANCE) -> sp.Expr:
     return exact_number(number)
 
 
+LENGTH_TOLERANCE = 1e-12
+"""Largest magnitude (m) of a placed link's translation component that is taken to be zero:
+the rounding residue of a computed placement, such as ``cos(pi/2) d = 6e-17 d`` in
+:meth:`robotadapt.Link.placement` of a DH row."""
+DECIMAL_TOLERANCE = 1e-15
+"""Largest distance (rad) at which an angle recovered from a rotation matrix is taken to be a
+shorter decimal: a few rounding errors of the matrix-to-angles conversion, no more."""
+
+
+def _short_angle(value: float, tolerance: float) -> sp.Expr:
+    """:func:`exact_angle` within ``tolerance``, else the shortest decimal within DECIMAL_TOLERANCE."""
+    angle = exact_angle(value, tolerance)
+    if angle.is_zero or angle.has(sp.pi):
+        return angle
+    for digits in range(1, 18):
+        text = f"{value:.{digits}g}"
+        if abs(float(text) - value) <= DECIMAL_TOLERANCE:
+            return sp.Rational(text)
+    return angle
+
+
+def exact_rotation(rotation, tolerance: float = ANGLE_TOLERANCE) -> tuple:
+    """A rotation matrix in exact sympy numbers, as roll-pitch-yaw of exact angles if it is one.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (3, 3)
+        A proper rotation matrix (floats).
+    tolerance : float
+        Each URDF angle of ``rotation`` (:func:`robotadapt.model.chain.rotation_to_rpy`) is taken
+        as a multiple of pi (:func:`exact_angle`) within ``tolerance`` (rad), or else as its
+        shortest decimal within :data:`DECIMAL_TOLERANCE` (so ``0.30000000000000004``, the 0.3 of
+        a URDF after the round trip, is ``3/10``); ``Rz(yaw) Ry(pitch) Rx(roll)`` of these angles
+        is used when each of its entries is within ``4 * tolerance`` of ``rotation``'s.
+
+    Returns
+    -------
+    3x3 tuple of sympy.Expr
+        The exact rotation, or else (a matrix that is orthonormal only to more than the
+        tolerance, which :class:`~robotadapt.Link` accepts up to 1e-9) the exact decimals
+        (:func:`exact_number`) of the entries.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from robotadapt.model.chain import rpy_to_rotation
+    >>> exact_rotation(rpy_to_rotation([0.0, np.pi / 2, 0.0]))
+    ((0, 0, 1), (0, 1, 0), (-1, 0, 0))
+    >>> exact_rotation(rpy_to_rotation([0.3, 0.0, 0.0]))[1]
+    (0, cos(3/10), -sin(3/10))
+    """
+    matrix = np.asarray(rotation, dtype=float)
+    if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        raise ModelError(f"a rotation must be a finite 3x3 matrix, got {matrix.tolist()}")
+    roll, pitch, yaw = (_short_angle(float(v), tolerance) for v in rotation_to_rpy(matrix))
+    candidate = sp.rot_ccw_axis3(yaw) * sp.rot_ccw_axis2(pitch) * sp.rot_ccw_axis1(roll)
+    if np.max(np.abs(np.array(candidate.evalf(), dtype=float) - matrix)) <= 4.0 * tolerance:
+        return tuple(tuple(candidate[i, j] for j in range(3)) for i in range(3))
+    return tuple(tuple(exact_number(v) for v in row) for row in matrix)
+
+
+def exact_axis(axis, tolerance: float = ANGLE_TOLERANCE) -> tuple:
+    """A unit joint axis in exact sympy numbers: ``v / |v|`` for a small integer vector ``v`` if it is one.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        A nonzero direction (normalised here).
+    tolerance : float
+        ``v`` has component ratios ``j / k``, ``k <= ANGLE_MAX_DENOMINATOR``; ``v / |v|`` is used
+        when each component is within ``4 * tolerance`` of the unit ``axis``.
+
+    Returns
+    -------
+    3-tuple of sympy.Expr
+        The exact unit axis, or else the exact decimals (:func:`exact_number`) of the unit axis.
+
+    Examples
+    --------
+    >>> exact_axis([0.0, 1.0, 1.0]), exact_axis([0.0, 0.0, -2.0])
+    ((0, sqrt(2)/2, sqrt(2)/2), (0, 0, -1))
+    >>> exact_axis([0.1, 0.2, 0.3])
+    (sqrt(14)/14, sqrt(14)/7, 3*sqrt(14)/14)
+    """
+    vector = np.asarray(axis, dtype=float)
+    norm = float(np.linalg.norm(vector)) if vector.shape == (3,) else math.nan
+    if not (math.isfinite(norm) and norm > 0.0):
+        raise ModelError(f"a joint axis must be a finite nonzero 3-vector, got {vector.tolist()}")
+    unit = vector / norm
+    largest = unit[np.argmax(np.abs(unit))]
+    ratios = [Fraction(float(v / largest)).limit_denominator(ANGLE_MAX_DENOMINATOR) for v in unit]
+    common = math.lcm(*(r.denominator for r in ratios))
+    integers = [sp.Integer(int(r * common)) * (1 if largest > 0 else -1) for r in ratios]
+    candidate = [v / sp.sqrt(sum(w**2 for w in integers)) for v in integers]
+    if max(abs(float(c) - u) for c, u in zip(candidate, unit)) <= 4.0 * tolerance:
+        return tuple(candidate)
+    return tuple(exact_number(v) for v in unit)
+
+
 def _as_expression(value, what):
     """``value`` as a sympy expression with exact numbers (floats made exact)."""
     try:
@@ -142,22 +268,64 @@ def _as_expression(value, what):
 # The symbolic chain
 
 
+def _geometry_entries(geometry):
+    """Every scalar of a DH row or a :class:`~robotadapt.dynamics.rnea.Placement`."""
+    if not isinstance(geometry, Placement):
+        return tuple(geometry)
+    axis = () if geometry.axis is None else tuple(geometry.axis)
+    return (*(e for row in geometry.rotation for e in row), *geometry.translation, *axis)
+
+
+def _checked_placement(placement, kind, what):
+    """``placement`` with sympy entries (floats made exact), its shapes and numbers checked."""
+    try:
+        rotation = sp.Matrix(placement.rotation)
+    except (TypeError, ValueError, sp.SympifyError):
+        rotation = None
+    if rotation is None or rotation.shape != (3, 3):
+        raise ModelError(f"{what}: the rotation must be 3x3, got {placement.rotation!r}")
+    rotation = rotation.applyfunc(lambda e: _as_expression(e, f"{what} rotation"))
+    if len(placement.translation) != 3:
+        raise ModelError(f"{what}: the translation must have 3 entries, got {placement.translation!r}")
+    translation = tuple(_as_expression(e, f"{what} translation") for e in placement.translation)
+    if all(e.is_number for e in rotation):
+        numbers = np.array(rotation.evalf(), dtype=float)
+        if not np.allclose(numbers.T @ numbers, np.eye(3), atol=1e-9) or np.linalg.det(numbers) < 0.0:
+            raise ModelError(f"{what}: the rotation must be a proper rotation matrix (R^T R = E, det R = +1), "
+                             f"got {rotation.tolist()}")
+    axis = None
+    if kind != "fixed":
+        if placement.axis is None or len(placement.axis) != 3:
+            raise ModelError(f"{what}: a {kind} link needs a 3-entry joint axis, got {placement.axis!r}")
+        axis = tuple(_as_expression(e, f"{what} axis") for e in placement.axis)
+        if all(e.is_number for e in axis) and abs(float(sum(e**2 for e in axis)) - 1.0) > 1e-9:
+            raise ModelError(f"{what}: the joint axis must have unit length, got {axis} "
+                             f"(divide it by its norm, or use exact_axis)")
+    return Placement(tuple(tuple(rotation[i, j] for j in range(3)) for i in range(3)), translation, axis)
+
+
 @dataclasses.dataclass(frozen=True)
 class SymbolicChain:
-    """A modified-DH chain whose constants are exact sympy numbers or symbols.
+    """A serial chain whose constants are exact sympy numbers or symbols.
 
     The fields mirror :class:`~robotadapt.Link` and :class:`~robotadapt.Chain`: link ``i``
-    carries frame {i+1}, its DH row is ``(a_{i-1}, alpha_{i-1}, d_i, theta_i)`` and its body
-    is given by mass, COM in frame {i+1} and inertia about the COM in that frame's axes.
-    Build one from a :class:`~robotadapt.Chain` with :func:`symbolic_chain`, or directly.
+    carries frame {i+1}, placed on frame {i} by a modified-DH row ``(a_{i-1}, alpha_{i-1}, d_i,
+    theta_i)`` or by a :class:`~robotadapt.dynamics.rnea.Placement` (a fixed rotation and
+    translation, then the motion about or along a unit axis in the link frame, as
+    :meth:`robotadapt.Link.from_placement`), and its body is given by mass, COM in frame {i+1}
+    and inertia about the COM in that frame's axes. Build one from a
+    :class:`~robotadapt.Chain` with :func:`symbolic_chain`, or directly.
 
     Parameters
     ----------
     joint_kinds : tuple of {"revolute", "prismatic", "fixed"}
         One per link.
-    dh_rows : tuple of (a, alpha, d, theta)
-        Lengths in m, angles in rad; a joint variable adds to ``theta`` (revolute) or ``d``
-        (prismatic).
+    dh_rows : tuple of (a, alpha, d, theta) or Placement
+        Each link's geometry. A DH row: lengths in m, angles in rad; a joint variable adds to
+        ``theta`` (revolute) or ``d`` (prismatic). A ``Placement(rotation, translation, axis)``:
+        a 3x3 rotation (columns: the link axes in the parent frame), a translation (m) and a
+        unit axis (``None`` for a fixed link; ignored if given); numeric rotations must be
+        orthonormal and numeric axes of unit length to 1e-9.
     masses : tuple of expressions
         kg, one per link.
     coms : tuple of 3-tuples
@@ -206,9 +374,12 @@ class SymbolicChain:
             if len(getattr(self, field)) != n:
                 raise ModelError(f"{field} must have one entry per link ({n}), got {len(getattr(self, field))}")
         rows = []
-        for index, row in enumerate(self.dh_rows):
+        for index, (kind, row) in enumerate(zip(kinds, self.dh_rows)):
+            if isinstance(row, Placement):
+                rows.append(_checked_placement(row, kind, f"dh_rows[{index}]"))
+                continue
             if len(row) != 4:
-                raise ModelError(f"dh_rows[{index}] must be (a, alpha, d, theta), got {row!r}")
+                raise ModelError(f"dh_rows[{index}] must be (a, alpha, d, theta) or a Placement, got {row!r}")
             a, alpha, d, theta = (_as_expression(v, f"dh_rows[{index}]") for v in row)
             angle = [exact_angle(v) if v.is_number else v for v in (alpha, theta)]
             rows.append((a, angle[0], d, angle[1]))
@@ -253,7 +424,7 @@ class SymbolicChain:
     @property
     def free_symbols(self) -> set:
         """Every symbol in the constants."""
-        expressions = [*(e for row in self.dh_rows for e in row), *self.masses,
+        expressions = [*(e for row in self.dh_rows for e in _geometry_entries(row)), *self.masses,
                        *(c for com in self.coms for c in com),
                        *(e for inertia in self.inertias for row in inertia for e in row), *self.gravity]
         return set().union(*(sp.sympify(e).free_symbols for e in expressions))
@@ -277,8 +448,9 @@ def parameter_names(chain) -> tuple[str, ...]:
     ``cx_<label>, cy_<label>, cz_<label>`` (COM in the link frame), ``Ixx_<label>, Ixy_<label>,
     Ixz_<label>, Iyy_<label>, Iyz_<label>, Izz_<label>`` (inertia **about the COM**, i.e. the
     :class:`~robotadapt.Link` fields, not the origin inertias of ``Chain.parameter_names``)
-    and the DH lengths ``dh_a_<label>, dh_d_<label>``; then the gravity components
-    ``g_x, g_y, g_z``.
+    and the DH lengths ``dh_a_<label>, dh_d_<label>`` of a DH link or the translation
+    ``tx_<label>, ty_<label>, tz_<label>`` (m, in the parent frame) of a placed link; then the
+    gravity components ``g_x, g_y, g_z``.
 
     Examples
     --------
@@ -286,22 +458,31 @@ def parameter_names(chain) -> tuple[str, ...]:
     >>> parameter_names(ra.sam.complex_chain(ra.sam.TABLE_4_1_TRUE))[-5:]
     ('dh_a_payload', 'dh_d_payload', 'g_x', 'g_y', 'g_z')
     """
-    return tuple(name for name, _ in _named_constants(chain))
+    return tuple(name for name, _, _ in _named_constants(chain))
 
 
 def _named_constants(chain):
-    """``(name, float value)`` of every constant that may become a symbol."""
+    """``(name, float value, symbolic by default)`` of every constant that may become a symbol.
+
+    Placement translations are not symbolic by default (see the module docstring).
+    """
     out = []
     for label, link in zip(_link_labels(chain), chain.links):
-        out.append((f"m_{label}", float(link.mass)))
+        out.append((f"m_{label}", float(link.mass), True))
         com = np.asarray(link.com, dtype=float)
-        out.extend((f"{field}_{label}", float(com[k])) for k, field in enumerate(_COM_FIELDS))
+        out.extend((f"{field}_{label}", float(com[k]), True) for k, field in enumerate(_COM_FIELDS))
         inertia = np.asarray(link.inertia, dtype=float)
-        out.extend((f"{field}_{label}", float(inertia[i, j])) for field, i, j in _INERTIA_FIELDS)
-        out.append((f"dh_a_{label}", float(link.a)))
-        out.append((f"dh_d_{label}", float(link.d)))
+        out.extend((f"{field}_{label}", float(inertia[i, j]), True) for field, i, j in _INERTIA_FIELDS)
+        if link.is_dh:
+            out.append((f"dh_a_{label}", float(link.a), True))
+            out.append((f"dh_d_{label}", float(link.d), True))
+        else:
+            translation = np.array(link.translation, dtype=float)
+            translation[np.abs(translation) <= LENGTH_TOLERANCE] = 0.0
+            out.extend((f"{field}_{label}", float(translation[k]), False)
+                       for k, field in enumerate(_TRANSLATION_FIELDS))
     gravity = np.asarray(chain.gravity, dtype=float)
-    out.extend((field, float(gravity[k])) for k, field in enumerate(_GRAVITY_FIELDS))
+    out.extend((field, float(gravity[k]), True) for k, field in enumerate(_GRAVITY_FIELDS))
     return out
 
 
@@ -323,20 +504,22 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
     Parameters
     ----------
     chain : Chain
-        The manipulator; its numbers become exact (see :func:`exact_number`,
-        :func:`exact_angle`).
+        The manipulator, with DH links, placed links or both; its numbers become exact (see
+        :func:`exact_number`, :func:`exact_angle`, :func:`exact_rotation`, :func:`exact_axis`).
     parameters : "numeric", "symbolic" or mapping
         Which constants become symbols (names listed by :func:`parameter_names`):
 
         * ``"numeric"`` -- none; the equations contain only numbers.
         * ``"symbolic"`` -- every *nonzero* mass, COM component, inertia entry, DH length and
-          gravity component, under its default name. A negative constant ``c`` becomes
-          ``-s`` with ``s = |c|``, so the symbols stand for magnitudes.
+          gravity component, under its default name (a placed link's translation stays a
+          number). A negative constant ``c`` becomes ``-s`` with ``s = |c|``, so the symbols
+          stand for magnitudes.
         * a mapping ``{default name: symbol name}`` -- exactly these constants, zero or not,
           under the given names; ``"-Lc1"`` gives the constant ``-Lc1`` (``Lc1`` is then the
           negated value). Several constants may share a symbol if their values agree.
     angle_tolerance : float
-        See :func:`exact_angle` (rad).
+        See :func:`exact_angle` (rad) and, for placed links, :func:`exact_rotation` and
+        :func:`exact_axis`.
 
     Returns
     -------
@@ -354,27 +537,30 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
     >>> spec = symbolic_chain(ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE), {"m_2": "m2"})
     >>> spec.masses, spec.dh_rows[1]
     ((893/10, m2, 10), (0, pi/2, 0, 0))
+
+    A placed link (here the same SAM link rebuilt from its placement) gives a
+    :class:`~robotadapt.dynamics.rnea.Placement` of exact numbers:
+
+    >>> link = ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE).links[1]
+    >>> placed = ra.Chain([ra.Link.from_placement(*link.placement(), joint=link.joint, mass=1.0)])
+    >>> symbolic_chain(placed).dh_rows[0]
+    Placement(rotation=((1, 0, 0), (0, 0, -1), (0, 1, 0)), translation=(0, 0, 0), axis=(0, 0, 1))
     """
     if not isinstance(chain, Chain):
         raise ModelError(f"symbolic_chain needs a robotadapt.Chain, got {type(chain).__name__}")
-    placed = [link.name or str(index + 1) for index, link in enumerate(chain.links) if not link.is_dh]
-    if placed:
-        raise ModelError(
-            f"links {placed} are placed by general transforms (e.g. from a URDF); symbolic derivation "
-            f"supports DH links only: describe the arm by a DH table (robotadapt.Chain.from_dh)"
-        )
     constants = _named_constants(chain)
     if isinstance(parameters, str):
         if parameters == "numeric":
             chosen = {}
         elif parameters == "symbolic":
             chosen = {
-                name: (-1 if value < 0 else 1, sp.Symbol(name)) for name, value in constants if value != 0.0
+                name: (-1 if value < 0 else 1, sp.Symbol(name))
+                for name, value, by_default in constants if by_default and value != 0.0
             }
         else:
             raise ModelError(f'parameters must be "numeric", "symbolic" or a mapping of names, got {parameters!r}')
     elif isinstance(parameters, Mapping):
-        known = {name for name, _ in constants}
+        known = {name for name, _, _ in constants}
         unknown = sorted(set(parameters) - known)
         if unknown:
             raise ModelError(
@@ -387,7 +573,7 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
 
     values, sources = {}, {}
     exact = {}
-    for name, value in constants:
+    for name, value, _ in constants:
         if name in chosen:
             sign, symbol = chosen[name]
             symbol_value = exact_number(value) * sign
@@ -404,8 +590,15 @@ def symbolic_chain(chain, parameters="numeric", *, angle_tolerance: float = ANGL
     labels = _link_labels(chain)
     dh_rows, masses, coms, inertias = [], [], [], []
     for label, link in zip(labels, chain.links):
-        dh_rows.append((exact[f"dh_a_{label}"], exact_angle(float(link.alpha), angle_tolerance),
-                        exact[f"dh_d_{label}"], exact_angle(float(link.theta), angle_tolerance)))
+        if link.is_dh:
+            dh_rows.append((exact[f"dh_a_{label}"], exact_angle(float(link.alpha), angle_tolerance),
+                            exact[f"dh_d_{label}"], exact_angle(float(link.theta), angle_tolerance)))
+        else:
+            rotation, _, axis = link.placement()
+            dh_rows.append(Placement(
+                exact_rotation(rotation, angle_tolerance),
+                tuple(exact[f"{field}_{label}"] for field in _TRANSLATION_FIELDS),
+                None if axis is None else exact_axis(axis, angle_tolerance)))
         masses.append(exact[f"m_{label}"])
         coms.append(tuple(exact[f"{field}_{label}"] for field in _COM_FIELDS))
         entries = {(i, j): exact[f"{field}_{label}"] for field, i, j in _INERTIA_FIELDS}
@@ -456,6 +649,16 @@ class _Placeholders:
         if expression not in self.by_value:
             self.by_value[expression] = sp.Dummy("c")
         return self.by_value[expression]
+
+    def geometry(self, geometry):
+        """A DH row with its lengths hidden (its angles go through :meth:`sin`, :meth:`cos`),
+        or a :class:`~robotadapt.dynamics.rnea.Placement` with every number hidden."""
+        if isinstance(geometry, Placement):
+            axis = None if geometry.axis is None else tuple(self(e) for e in geometry.axis)
+            return Placement(tuple(tuple(self(e) for e in row) for row in geometry.rotation),
+                             tuple(self(e) for e in geometry.translation), axis)
+        a, alpha, d, theta = geometry
+        return (self(a), alpha, self(d), theta)
 
     def sin(self, angle):
         return self(sp.sin(angle))
@@ -620,19 +823,24 @@ class SymbolicEquations:
         return "\\begin{aligned}\n" + " \\\\\n".join(rows) + "\n\\end{aligned}"
 
 
-def derive(model, parameters=None, *, simplify: bool = True) -> SymbolicEquations:
+def derive(model, parameters=None, *, simplify: bool = True,
+           angle_tolerance: float = ANGLE_TOLERANCE) -> SymbolicEquations:
     """Closed-form ``M``, ``V``, ``G`` of a chain from the same Newton-Euler recursion as :func:`~robotadapt.rnea`.
 
     Parameters
     ----------
     model : Chain or SymbolicChain
-        A numeric chain is first converted by :func:`symbolic_chain`.
+        Any chain: DH links, placed links (URDF) or both; revolute, prismatic and fixed
+        joints. A numeric chain is first converted by :func:`symbolic_chain`.
     parameters : "numeric", "symbolic" or mapping, optional
         Passed to :func:`symbolic_chain` for a :class:`~robotadapt.Chain` (default
         ``"numeric"``); not allowed with a :class:`SymbolicChain`, which has its symbols.
     simplify : bool
         Expand every entry, group it by velocity and parameter monomials and ``trigsimp`` each
-        coefficient. ``False`` returns the raw recursion (fast, unreadable).
+        coefficient. ``False`` returns the raw recursion (fast, unreadable). Simplifying a
+        6-joint arm takes more than 5 minutes (4 s unsimplified).
+    angle_tolerance : float
+        Passed to :func:`symbolic_chain` for a :class:`~robotadapt.Chain` (rad).
 
     Returns
     -------
@@ -650,7 +858,8 @@ def derive(model, parameters=None, *, simplify: bool = True) -> SymbolicEquation
     (2*d_2**2, 4*d_2*ddot_2*thetadot_1, -2*d_2*thetadot_1**2)
     """
     if isinstance(model, Chain):
-        spec = symbolic_chain(model, "numeric" if parameters is None else parameters)
+        spec = symbolic_chain(model, "numeric" if parameters is None else parameters,
+                              angle_tolerance=angle_tolerance)
     elif isinstance(model, SymbolicChain):
         if parameters is not None:
             raise ModelError("a SymbolicChain already has its symbols; pass parameters only with a robotadapt.Chain")
@@ -669,7 +878,7 @@ def derive(model, parameters=None, *, simplify: bool = True) -> SymbolicEquation
         raise ModelError(f"symbols {unvalued} have no value in SymbolicChain.values; give each a number")
 
     hide = _Placeholders()
-    rows = [(hide(a), alpha, hide(d), theta) for a, alpha, d, theta in spec.dh_rows]
+    rows = [hide.geometry(row) for row in spec.dh_rows]
     bodies = [tuple(hide(p) for p in standard_parameters(m, c, inertia))
               for m, c, inertia in zip(spec.masses, spec.coms, spec.inertias)]
     gravity = tuple(hide(-g) for g in spec.gravity)
@@ -708,6 +917,60 @@ def derive(model, parameters=None, *, simplify: bool = True) -> SymbolicEquation
         poses=tuple(sp.ImmutableMatrix(T) for T in poses), coordinate_kinds=spec.coordinate_kinds,
         values=spec.values,
     )
+
+
+def derive_robot(builtin: str | None = None, *, urdf=None, root: str | None = None, tip: str | None = None,
+                 parameters="numeric", simplify: bool = True,
+                 angle_tolerance: float = ANGLE_TOLERANCE) -> SymbolicEquations:
+    """:func:`derive` for a built-in robot by name or an arm read from a URDF file.
+
+    Parameters
+    ----------
+    builtin : str, optional
+        A name of :func:`robotadapt.robots.list_robots` (``"planar_2r"``, ``"puma560"``, ...).
+    urdf : str or os.PathLike, optional
+        A URDF file, read by :func:`robotadapt.load_urdf`; give exactly one of ``builtin`` and
+        ``urdf``.
+    root, tip : str, optional
+        The URDF links the chain runs between (see :func:`robotadapt.load_urdf`); only with ``urdf``.
+    parameters : "numeric", "symbolic" or mapping
+        See :func:`symbolic_chain`; names from :func:`parameter_names` of the robot's chain.
+    simplify : bool
+        See :func:`derive` (more than 5 minutes for a 6-joint arm; ``False`` takes seconds).
+    angle_tolerance : float
+        See :func:`symbolic_chain` (rad).
+
+    Returns
+    -------
+    SymbolicEquations
+
+    Raises
+    ------
+    ModelError
+        For neither or both of ``builtin`` and ``urdf``, ``root``/``tip`` without ``urdf``, an
+        unknown robot name (the message lists the built-in ones) or a URDF that
+        :func:`robotadapt.load_urdf` refuses.
+
+    Examples
+    --------
+    >>> eqs = derive_robot("planar_2r", parameters="symbolic")
+    >>> eqs.G[1]
+    cx_link2*g_y*m_link2*cos(theta_1 + theta_2)
+    """
+    if (builtin is None) == (urdf is None):
+        raise ModelError(f"give either a built-in robot name or a URDF file, got builtin={builtin!r}, urdf={urdf!r}")
+    if builtin is not None:
+        if root is not None or tip is not None:
+            raise ModelError(f"root and tip select links of a URDF file; the built-in robot {builtin!r} takes "
+                             f"neither (got root={root!r}, tip={tip!r})")
+        from ..robots import robot
+
+        chain = robot(builtin)
+    else:
+        from ..model.urdf import load_urdf
+
+        chain = load_urdf(urdf, root=root, tip=tip)
+    return derive(chain, parameters, simplify=simplify, angle_tolerance=angle_tolerance)
 
 
 # ---------------------------------------------------------------------------------------------
