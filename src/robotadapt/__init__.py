@@ -7,7 +7,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from . import control, reference, robots, sam, sim  # noqa: E402
+from . import control, identify, reference, robots, sam, sim  # noqa: E402
 from .control import (  # noqa: E402
     AdaptationLaw,
     ComputedTorque,
@@ -89,5 +89,5 @@ __all__ = [
     "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
     "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
     "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
-    "rnea", "sam", "solve_spd", "JointLimits", "Status", "Workspace", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
+    "rnea", "sam", "solve_spd", "JointLimits", "identify", "Status", "Workspace", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
 ]

@@ -27,7 +27,7 @@ import traceback
 from .commands import _exit
 from .errors import RobotadaptError
 
-SUBCOMMANDS = ("run", "list", "show", "derive", "sweep")
+SUBCOMMANDS = ("run", "list", "show", "derive", "sweep", "identify")
 """Modules of :mod:`robotadapt.commands`, in the order ``--help`` lists them."""
 
 
