@@ -265,10 +265,16 @@ def test_internal_error_traceback_only_with_debug(monkeypatch, capsys):
 
 
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path):
-    """A real SIGINT to ``python -m robotadapt.cli run`` while it runs: one line, status 130."""
+    """A real SIGINT to ``python -m robotadapt.cli run`` while it runs: one line, status 130.
+
+    The child gets SIGINT's default disposition back before it starts: a test suite run in the
+    background of a non-interactive shell inherits SIGINT *ignored*, and Python then never raises
+    KeyboardInterrupt (a user's terminal, which this test stands for, never ignores it).
+    """
     process = subprocess.Popen([sys.executable, "-m", "robotadapt.cli", "run", "thesis-case3", "--out",
                                 str(tmp_path / "out"), "--no-report"], stderr=subprocess.PIPE, text=True,
-                               stdout=subprocess.DEVNULL)
+                               stdout=subprocess.DEVNULL,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = process.stderr.readline()  # the progress bar's first line: the run has started
         assert first.startswith("["), first
