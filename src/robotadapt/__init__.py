@@ -1,93 +1,78 @@
 """robotadapt: adaptive control of manipulators whose model is uncertain or simplified.
 
-Numbers are float64 throughout: importing robotadapt enables JAX's 64-bit mode.
+**64-bit JAX.** Numbers are float64 throughout, so robotadapt turns on JAX's 64-bit mode
+(``jax.config.update("jax_enable_x64", True)``, in :mod:`robotadapt._jax`) as soon as any of
+its modules that uses JAX is imported: this is process-wide and applies to your own JAX
+arrays too. Turning it off again afterwards is not supported.
+
+The public names below are imported on first use (:pep:`562`): ``import robotadapt`` and
+the command line's ``--help``, ``--version`` and ``list`` do not import JAX; ``ra.rnea``,
+``ra.simulate``, ``ra.Chain``... import their subpackage (and JAX) when first touched.
+
+Examples
+--------
+>>> import robotadapt as ra
+>>> ra.__version__
+'0.1.0'
+>>> ra.rnea.__module__, ra.Chain.__module__
+('robotadapt.dynamics.rnea', 'robotadapt.model.chain')
+>>> "simulate" in dir(ra)
+True
 """
 
-import jax
-
-jax.config.update("jax_enable_x64", True)
-
-from . import control, identify, reference, robots, sam, sim  # noqa: E402
-from .control import (  # noqa: E402
-    AdaptationLaw,
-    ComputedTorque,
-    CraigAdaptive,
-    PDController,
-    SlotineLi,
-    SpongOrtegaAdaptive,
-    design_pd_gains,
-)
-from .dynamics import (  # noqa: E402
-    bias_vector,
-    coriolis_vector,
-    forward_dynamics,
-    forward_kinematics,
-    geometric_jacobian,
-    gravity_vector,
-    inverse_dynamics,
-    kinetic_energy,
-    mass_matrix,
-    mvg,
-    regressor,
-    regressor_offset,
-    rnea,
-    solve_spd,
-)
-from .errors import ConfigError, ModelError, RobotadaptError, SimulationError  # noqa: E402
-from .model.augmented import AugmentedModel, BasisTerm  # noqa: E402
-from .reference import Trajectory  # noqa: E402
-from .sim import (  # noqa: E402
-    MeasurementNoise,
-    ParameterSchedule,
-    SimulationResult,
-    Status,
-    Workspace,
-    payload_schedule,
-    simulate,
-)
-from .model import (  # noqa: E402
-    AbstractConstraint,
-    AbstractModel,
-    Chain,
-    ConstrainedModel,
-    JointLimits,
-    Link,
-    LinearParameterModel,
-    body_from_inertial_vector,
-    inertial_parameters,
-    inertial_vector,
-    load_urdf,
-)
-from .robots import list_robots, robot  # noqa: E402
+import importlib
 
 __version__ = "0.1.0"
 
-_LAZY = {
+_SUBMODULES = ("cli", "commands", "config", "control", "dynamics", "errors", "identify", "model", "reference",
+               "report", "robots", "sam", "sim", "study", "sweep")
+"""Subpackages and modules reachable as attributes (``ra.sim``, ``ra.dynamics``), imported on first use."""
+
+_EXPORTS = {
+    **dict.fromkeys(("AdaptationLaw", "ComputedTorque", "CraigAdaptive", "PDController", "SlotineLi",
+                     "SpongOrtegaAdaptive", "design_pd_gains"), "robotadapt.control"),
+    **dict.fromkeys(("bias_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
+                     "geometric_jacobian", "gravity_vector", "inverse_dynamics", "kinetic_energy", "mass_matrix",
+                     "mvg", "regressor", "regressor_offset", "rnea", "solve_spd"), "robotadapt.dynamics"),
+    **dict.fromkeys(("ConfigError", "ModelError", "RobotadaptError", "SimulationError"), "robotadapt.errors"),
+    **dict.fromkeys(("AugmentedModel", "BasisTerm"), "robotadapt.model.augmented"),
+    "Trajectory": "robotadapt.reference",
+    **dict.fromkeys(("MeasurementNoise", "ParameterSchedule", "SimulationResult", "Status", "Workspace",
+                     "payload_schedule", "simulate"), "robotadapt.sim"),
+    **dict.fromkeys(("AbstractConstraint", "AbstractModel", "Chain", "ConstrainedModel", "JointLimits", "Link",
+                     "LinearParameterModel", "body_from_inertial_vector", "inertial_parameters",
+                     "inertial_vector", "load_urdf"), "robotadapt.model"),
+    **dict.fromkeys(("list_robots", "robot"), "robotadapt.robots"),
+}
+"""Public name -> the module it is taken from (under the same name)."""
+
+_RENAMED = {
     "derive_equations": ("robotadapt.dynamics.symbolic", "derive"),
     "derive_robot": ("robotadapt.dynamics.symbolic", "derive_robot"),
     "SymbolicEquations": ("robotadapt.dynamics.symbolic", "SymbolicEquations"),
     "SymbolicChain": ("robotadapt.dynamics.symbolic", "SymbolicChain"),
     "symbolic_chain": ("robotadapt.dynamics.symbolic", "symbolic_chain"),
 }
+"""Public name -> (module, attribute) where the two differ, and the symbolic layer (sympy's printers)."""
+
+__all__ = [
+    *_EXPORTS, *_RENAMED, "control", "identify", "reference", "robots", "sam", "sim",
+]
 
 
 def __getattr__(name):
-    # The symbolic layer loads sympy's printers; import it only when asked for.
-    if name in _LAZY:
-        import importlib
+    if name in _SUBMODULES:
+        value = importlib.import_module(f"robotadapt.{name}")
+    elif name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif name in _RENAMED:
+        module, attribute = _RENAMED[name]
+        value = getattr(importlib.import_module(module), attribute)
+    else:
+        raise AttributeError(f"module 'robotadapt' has no attribute {name!r}")
+    globals()[name] = value  # later look-ups are plain attribute reads
+    return value
 
-        module, attribute = _LAZY[name]
-        return getattr(importlib.import_module(module), attribute)
-    raise AttributeError(f"module 'robotadapt' has no attribute {name!r}")
 
-__all__ = [
-    "AdaptationLaw", "AugmentedModel", "BasisTerm", "ComputedTorque", "CraigAdaptive",
-    "MeasurementNoise", "PDController", "ParameterSchedule", "SimulationResult", "SlotineLi",
-    "SpongOrtegaAdaptive", "Trajectory", "control", "reference", "design_pd_gains", "payload_schedule", "sim", "simulate",
-    "AbstractConstraint", "AbstractModel", "Chain", "ConfigError", "ConstrainedModel", "Link",
-    "LinearParameterModel", "ModelError", "RobotadaptError", "SimulationError", "bias_vector",
-    "body_from_inertial_vector", "coriolis_vector", "forward_dynamics", "forward_kinematics",
-    "geometric_jacobian", "gravity_vector", "inertial_parameters", "inertial_vector",
-    "inverse_dynamics", "kinetic_energy", "mass_matrix", "mvg", "regressor", "regressor_offset",
-    "rnea", "sam", "solve_spd", "JointLimits", "identify", "Status", "Workspace", "load_urdf", "robots", "robot", "list_robots", *_LAZY,
-]
+def __dir__():
+    return sorted({*globals(), *__all__, *_SUBMODULES})

@@ -1,7 +1,9 @@
 """The ``robotadapt`` command line: a thin layer of parse -> library call -> output.
 
 Each subcommand lives in :mod:`robotadapt.commands` as a module with ``register(subparsers)``
-that adds its parser and sets ``handler``; the handler returns the exit status.
+that adds its parser and sets ``handler``; the handler returns the exit status. Command
+modules import the library (and so JAX, :mod:`robotadapt._jax`) inside their handlers:
+``robotadapt --help``, ``robotadapt --version`` and ``robotadapt list`` import no JAX.
 
 Exit statuses (:mod:`robotadapt.commands._exit`, table of every bad-input class in
 ``docs/errors.md``):
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
 import sys
 import traceback
@@ -31,13 +34,45 @@ SUBCOMMANDS = ("run", "list", "show", "derive", "sweep", "identify")
 """Modules of :mod:`robotadapt.commands`, in the order ``--help`` lists them."""
 
 
+class CommandParser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose ``description`` may be a function returning the text.
+
+    The function is called when the help is printed, not when the parser is built: a
+    subcommand whose description lists names that take heavy imports to find (the built-in
+    robots, ``robotadapt identify``) costs nothing to the other commands.
+    """
+
+    def format_help(self) -> str:
+        if callable(self.description):
+            self.description = self.description()
+        return super().format_help()
+
+
+def version() -> str:
+    """The installed distribution's version (:mod:`importlib.metadata`), else ``robotadapt.__version__``.
+
+    Examples
+    --------
+    >>> import robotadapt
+    >>> version() == robotadapt.__version__
+    True
+    """
+    try:
+        return importlib.metadata.version("robotadapt")
+    except importlib.metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        from . import __version__
+
+        return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = CommandParser(
         prog="robotadapt",
         description="Design, simulate and report adaptive controllers for manipulators with mismatched models.",
-        epilog="Exit status: 0 success, 1 a simulation failed, 2 bad input, 3 internal error (a bug), "
-               "130 interrupted (docs/errors.md).",
+        epilog="Exit status: 0 success, 1 a simulation failed, 2 bad input (the message says what to change), "
+               "3 internal error (a bug: please report it), 130 interrupted.",
     )
+    parser.add_argument("--version", action="version", version=f"robotadapt {version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in SUBCOMMANDS:
         importlib.import_module(f"robotadapt.commands.{name}").register(subparsers)

@@ -28,6 +28,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from . import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .dynamics.terms import mvg, regressor
 from .errors import ModelError
 from .model.chain import Chain, Link

@@ -17,16 +17,17 @@ from __future__ import annotations
 
 import argparse
 
-from ..dynamics import symbolic
 from ..errors import ConfigError
 from . import _exit
 
 MODELS = {
-    "sam-simple": (symbolic.sam_simple_equations, "the SAM's RP controller model, eq 2.8/2.9"),
-    "sam-complex": (symbolic.sam_complex_equations,
+    "sam-simple": ("sam_simple_equations", "the SAM's RP controller model, eq 2.8/2.9"),
+    "sam-complex": ("sam_complex_equations",
                     'the SAM\'s unconstrained 3R model, Appendix A "Initial Results" (corrected)'),
 }
-"""Model names accepted by ``robotadapt derive``, with their builders and descriptions."""
+"""Model names accepted by ``robotadapt derive``: the name of their builder in
+:mod:`robotadapt.dynamics.symbolic` (imported when the command runs: it imports sympy and
+JAX) and their description."""
 
 
 def register(subparsers) -> None:
@@ -58,6 +59,8 @@ def register(subparsers) -> None:
 
 def run(args) -> int:
     """Derive and print the equations of ``args.model``, ``args.builtin`` or ``args.urdf``; returns the exit status."""
+    from ..dynamics import symbolic
+
     if args.model is not None:
         if args.model not in MODELS:
             raise ConfigError(f"unknown model {args.model!r}; known models are {', '.join(MODELS)} "
@@ -67,8 +70,8 @@ def run(args) -> int:
         if extras:
             raise ConfigError(f"{', '.join(extras)}: only with --builtin or --urdf, not with the SAM model "
                               f"{args.model!r} (which is always in the thesis's symbols)")
-        build, _ = MODELS[args.model]
-        equations = build(simplify=args.simplify is not False)
+        builder, _ = MODELS[args.model]
+        equations = getattr(symbolic, builder)(simplify=args.simplify is not False)
     else:
         equations = symbolic.derive_robot(args.builtin, urdf=args.urdf, root=args.root, tip=args.tip,
                                           parameters="symbolic" if args.symbolic else "numeric",

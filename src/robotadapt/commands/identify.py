@@ -18,7 +18,6 @@ import json
 import math
 from pathlib import Path
 
-from .. import sam
 from .._io import write_text_atomic
 from ..errors import ConfigError
 
@@ -44,6 +43,8 @@ SAM_COORDINATES = ("theta1", "x")
 
 def build_model(name: str):
     """The model (with nominal parameters) of a ``--model`` name."""
+    from .. import sam
+
     if name == "sam-simple":
         return sam.simple_parameter_model(sam.TABLE_4_2_ESTIMATED)
     if name == "sam-simple-augmented":
@@ -65,17 +66,27 @@ def model_names() -> tuple[str, ...]:
     return (*MODELS, *_robots().list_robots())
 
 
-def register(subparsers) -> None:
-    """Add the ``identify`` subcommand to ``subparsers``."""
+def _description() -> str:
+    """The subcommand's description, listing every model (the built-in robots' names import the model layer)."""
     listing = "; ".join(f"{name}: {description}" for name, description in MODELS.items())
     listing += "; and the built-in robots " + ", ".join(_robots().list_robots()) + " (robotadapt.robots, as shipped)"
+    return f"Fit a model's base parameters to a log of q and tau by weighted least squares. Models: {listing}."
+
+
+def register(subparsers) -> None:
+    """Add the ``identify`` subcommand to ``subparsers``.
+
+    Its description is :func:`_description`, a function that the command line's parser
+    (:class:`robotadapt.cli.CommandParser`) calls only when the help is printed: finding the
+    built-in robots' names imports JAX, which ``robotadapt --help`` does not need.
+    """
     parser = subparsers.add_parser(
         "identify",
         help="identify a model's base parameters from a log (CSV, Parquet, netCDF)",
-        description=f"Fit a model's base parameters to a log of q and tau by weighted least squares. "
-                    f"Models: {listing}.",
+        description=_description,
     )
-    parser.add_argument("--model", required=True, metavar="MODEL", help=f"one of {', '.join(model_names())}")
+    parser.add_argument("--model", required=True, metavar="MODEL",
+                        help=f"one of {', '.join(MODELS)} or a built-in robot (the list above)")
     parser.add_argument("--data", metavar="LOG",
                         help="log with columns t, q_<c>, tau_<c> (optionally qd_<c>, qdd_<c>)")
     parser.add_argument("--out", metavar="DIR", help="output directory (created)")
@@ -94,6 +105,8 @@ def register(subparsers) -> None:
 
 def _nominal_snippet(result, log, model_name) -> str | None:
     """TOML lines giving the SAM simple (or augmented) controller model the identified base parameters."""
+    from .. import sam
+
     if tuple(result.base_parameters.names[:2]) != ("Izz1+Iyy2+m1*Lc1^2", "m2+m3"):
         return None
     inertia, mass = result.base["Izz1+Iyy2+m1*Lc1^2"], result.base["m2+m3"]

@@ -1,10 +1,11 @@
 """``robotadapt run SCENARIO --out DIR``: run a scenario or suite and write its results.
 
-``SCENARIO`` is a built-in name (``robotadapt list``) or a TOML file (``docs/scenarios.md``).
+``SCENARIO`` is a built-in name (``robotadapt list``) or a TOML file (``robotadapt show NAME``
+prints a complete one to start from).
 Into ``DIR`` go the resolved scenario (``scenario.toml``), the time series of every run
 (``timeseries/<scenario>/<run>.csv`` and ``.nc``), the report (``report.html``,
 ``report.md``, ``figures/``) and, written last, ``metrics.json``. What an earlier run wrote
-into ``DIR`` is removed first; other files stay. Exit status (``docs/errors.md``): 0 when
+into ``DIR`` is removed first; other files stay. Exit status: 0 when
 every run completed, 1 when a simulation failed (its reason is on stderr and in
 ``metrics.json``), 2 for bad input (an invalid scenario or option, an output directory that
 cannot be written), 3 for an internal error, 130 when interrupted.
@@ -16,9 +17,19 @@ import sys
 import time
 from pathlib import Path
 
-from ..config import load, parse_override
 from ..errors import ConfigError
 from . import _exit
+
+
+def load(source, overrides=None):
+    """The validated scenario or suite of ``source`` (:func:`robotadapt.config.load`).
+
+    Imported here, when a command runs, not when the command line starts: the scenario
+    schema imports JAX, which ``robotadapt --help`` and ``robotadapt list`` do not need.
+    """
+    from ..config import load as load_scenario
+
+    return load_scenario(source, overrides)
 
 
 def add_override_options(parser) -> None:
@@ -34,6 +45,8 @@ def add_override_options(parser) -> None:
 
 def overrides_of(args) -> dict:
     """The overrides given on the command line as ``{key path: value}``."""
+    from ..config import parse_override
+
     overrides = dict(parse_override(text) for text in args.overrides)
     if args.duration is not None:
         overrides["simulation.duration"] = args.duration

@@ -11,9 +11,8 @@ from __future__ import annotations
 import json
 import math
 
-from ..config import load, to_toml
 from . import _exit
-from .run import add_override_options, overrides_of
+from .run import add_override_options, load, overrides_of
 
 
 def register(subparsers) -> None:
@@ -41,6 +40,8 @@ def _strict(value):
 
 def run(args) -> int:
     """Print the resolved scenario; returns the exit status."""
+    from ..config import to_toml
+
     config = load(args.scenario, overrides_of(args))
     if args.json:
         print(json.dumps(_strict(config.to_dict()), indent=2, allow_nan=False))

@@ -1,12 +1,14 @@
 """``robotadapt sweep FILE --out DIR``: run a parameter sweep and write one table row per run.
 
-``FILE`` is a sweep file: a base scenario plus axes of values (``docs/performance.md``).
+``FILE`` is a sweep file: a base scenario plus axes of values (TOML: a ``[sweep]`` table naming
+the ``base``, an ``[axes]`` table of key paths and values; ``python -m pydoc
+robotadapt.sweep.spec`` shows the format).
 Into ``DIR`` go ``manifest.json``, one part file per chunk (``chunks/chunk-00042.parquet``)
 and, at the end, ``sweep.parquet`` and ``sweep.csv``: the run's inputs and the metrics of
 ``robotadapt run`` (plus ``timeseries/run-000042.csv`` with ``timeseries = true``). Chunks
 run on this machine by default; ``--workers N`` starts a local Dask cluster of N worker
 processes, ``--scheduler ADDRESS`` uses an existing one. Started again with the same ``--out``,
-an interrupted sweep runs only the chunks that are missing. Exit status (``docs/errors.md``):
+an interrupted sweep runs only the chunks that are missing. Exit status:
 0 when every run completed, 1 when some run failed or had invalid values (listed on stderr),
 2 for bad input (an invalid sweep file or option, an output path that is a file, the
 ``sweep`` extra not installed), 3 for an internal error, 130 when interrupted.

@@ -8,46 +8,35 @@
   ``--set``, ``--duration``).
 
 The format is documented with an annotated example in ``docs/scenarios.md``.
+
+The names are imported on first use (:pep:`562`): the schema imports JAX, and
+``robotadapt list`` reads :mod:`robotadapt.config._catalog` without it.
 """
 
-from .loading import (
-    BUILTIN_DIR,
-    apply_overrides,
-    builtin_names,
-    expand,
-    file_kind,
-    load,
-    loads,
-    locate,
-    merge,
-    parse,
-    parse_override,
-    read_toml,
-    to_toml,
-)
-from .schema import (
-    CONTROLLER_KINDS,
-    CONTROLLER_MODELS,
-    PARAMETER_SETS,
-    PLANT_MODELS,
-    REFERENCE_KINDS,
-    AdaptationSpec,
-    AnalysisSpec,
-    ComparisonSpec,
-    ControllerSpec,
-    EventSpec,
-    GainSpec,
-    NoiseSpec,
-    OutputSpec,
-    PlantSpec,
-    Push,
-    ReferenceSpec,
-    Scenario,
-    SimulationSpec,
-    Suite,
-    controller_parameter_names,
-    parse_scenario,
-)
+import importlib
+
+_EXPORTS = {
+    **dict.fromkeys(("BUILTIN_DIR", "apply_overrides", "builtin_names", "expand", "file_kind", "load", "loads",
+                     "locate", "merge", "parse", "parse_override", "read_toml", "to_toml"), "loading"),
+    **dict.fromkeys(("CONTROLLER_KINDS", "CONTROLLER_MODELS", "PARAMETER_SETS", "PLANT_MODELS", "REFERENCE_KINDS",
+                     "AdaptationSpec", "AnalysisSpec", "ComparisonSpec", "ControllerSpec", "EventSpec", "GainSpec",
+                     "NoiseSpec", "OutputSpec", "PlantSpec", "Push", "ReferenceSpec", "Scenario", "SimulationSpec",
+                     "Suite", "controller_parameter_names", "parse_scenario"), "schema"),
+}
+"""Public name -> the submodule that defines it."""
+
+
+def __getattr__(name):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted({*globals(), *_EXPORTS})
+
 
 __all__ = [
     "BUILTIN_DIR", "CONTROLLER_KINDS", "CONTROLLER_MODELS", "PARAMETER_SETS", "PLANT_MODELS", "REFERENCE_KINDS",

@@ -1,5 +1,6 @@
 """Controllers of robotadapt: computed torque, PD, adaptive laws, and gain design."""
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .adaptation import AdaptationLaw
 from .adaptive import AbstractAdaptiveController, AdaptiveState, CraigAdaptive, SpongOrtegaAdaptive
 from .base import AbstractController, Measurement, Setpoint, tracking_errors

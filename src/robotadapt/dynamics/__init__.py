@@ -1,5 +1,6 @@
 """Rigid-body algorithms: kinematics, recursive Newton-Euler and the terms derived from it."""
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from . import checked
 from .kinematics import end_effector_position, forward_kinematics, geometric_jacobian
 from .linalg import solve_spd

@@ -8,6 +8,7 @@
 * :func:`payload` -- a payload's identifiable parameters from logs before and after a pick.
 """
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ._base import BaseParameters, base_parameters, chain_parameter_expressions, random_states
 from ._excitation import CRITERIA, Excitation, excitation
 from ._fit import (

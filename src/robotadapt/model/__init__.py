@@ -1,5 +1,6 @@
 """Manipulator models: DH and URDF chains, constrained and linear-in-parameters models."""
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .base import AbstractModel, WrappedModel
 from .chain import JOINT_KINDS, Chain, JointLimits, Link, inertial_parameters, rotation_to_rpy, rpy_to_rotation
 from .constrained import AbstractConstraint, ConstrainedModel

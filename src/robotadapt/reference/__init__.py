@@ -6,6 +6,7 @@ and can be ``jit``-ted and ``vmap``-ped over those numbers; the eager checks (ar
 singular or out-of-workspace poses) run when the values are concrete.
 """
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ._admittance import (
     SAM_WORKSPACE,
     SINGULARITY_TOLERANCE,

@@ -14,6 +14,7 @@ The data functions (:mod:`robotadapt.report.data`) need no matplotlib: the names
 :mod:`robotadapt.report.writer` (which imports it) load on first use.
 """
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .data import (
     LINE_POINTS,
     MODEL_COMPARISON_KEYS,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from importlib import resources
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ..errors import ModelError
 from ..model.chain import Chain
 from ..model.urdf import load_urdf

@@ -1,5 +1,6 @@
 """The closed-loop simulator, its events and noise, results and metrics."""
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .events import MeasurementNoise, ParameterSchedule, payload_schedule, with_link_mass
 from .limits import check_run_size, estimate_run_memory
 from .result import STATUS_MESSAGES, SimulationResult

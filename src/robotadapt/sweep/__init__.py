@@ -7,6 +7,7 @@
 * :class:`RunSummary` -- the metrics of ``robotadapt run``, computed inside the batch.
 """
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .engine import (
     MAX_RUNS,
     ChunkOutput,
