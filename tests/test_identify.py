@@ -462,3 +462,19 @@ def test_cli_base_prints_the_sums_of_eq_2_9(capsys):
     out = capsys.readouterr().out
     assert out.startswith("4 base parameters of sam-simple-chain")
     assert "Iyy2 + Izz1 + Lc1**2*m1" in out and "m2 + m3" in out
+
+
+def test_derive_base_prints_the_thesis_combinations(capsys):
+    """``robotadapt derive sam-simple --base``: eq 2.9's two identifiable combinations, in the thesis's symbols."""
+    import sympy as sp
+
+    import robotadapt.cli as cli
+
+    assert cli.main(["derive", "sam-simple", "--base"]) == 0
+    lines = [line.strip() for line in capsys.readouterr().out.splitlines()[1:]]
+    Iyy2, Izz1, Lc1, m1, m2, m3 = sp.symbols("Iyy2 Izz1 Lc1 m1 m2 m3")
+    printed = [sp.sympify(line.split(". ", 1)[1].split("    [")[0]) for line in lines]
+    assert [e for e in printed if e != 0] == [Iyy2 + Izz1 + Lc1**2 * m1, m2 + m3]
+    assert cli.main(["derive", "--builtin", "planar_2r", "--base"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert header.startswith(f"{ra.identify.base_parameters(ra.robot('planar_2r')).count} base parameters of planar_2r")

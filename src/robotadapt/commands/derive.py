@@ -50,6 +50,9 @@ def register(subparsers) -> None:
                         help="with --builtin/--urdf: write every nonzero mass, COM, inertia, DH length and gravity "
                              "component as a symbol (default: numbers only)")
     parser.add_argument("--latex", action="store_true", help="print LaTeX instead of plain text")
+    parser.add_argument("--base", action="store_true",
+                        help="print the model's base parameters (the identifiable combinations of its inertial "
+                             "parameters, robotadapt.identify.base_parameters) instead of M, V, G")
     parser.add_argument("--simplify", action=argparse.BooleanOptionalAction, default=None,
                         help="simplify every entry (default for the SAM models; --no-simplify prints the raw "
                              "recursion, fast and unreadable). Off by default for --builtin/--urdf: simplifying "
@@ -61,10 +64,12 @@ def run(args) -> int:
     """Derive and print the equations of ``args.model``, ``args.builtin`` or ``args.urdf``; returns the exit status."""
     from ..dynamics import symbolic
 
+    if args.model is not None and args.model not in MODELS:
+        raise ConfigError(f"unknown model {args.model!r}; known models are {', '.join(MODELS)} "
+                          f"(or use --builtin NAME or --urdf PATH)")
+    if args.base:
+        return _print_base(args)
     if args.model is not None:
-        if args.model not in MODELS:
-            raise ConfigError(f"unknown model {args.model!r}; known models are {', '.join(MODELS)} "
-                              f"(or use --builtin NAME or --urdf PATH)")
         extras = [flag for flag, given in (("--root", args.root), ("--tip", args.tip),
                                            ("--symbolic", args.symbolic)) if given]
         if extras:
@@ -77,4 +82,20 @@ def run(args) -> int:
                                           parameters="symbolic" if args.symbolic else "numeric",
                                           simplify=args.simplify is True)
     print(equations.to_latex() if args.latex else equations.to_text())
+    return _exit.OK
+
+
+def _print_base(args) -> int:
+    """``--base``: the base parameters of the chosen model (the SAM models in the thesis's symbols)."""
+    from .identify import print_base
+
+    if args.model is not None:
+        # The SAM's RP model as a chain, so the combinations come out in Izz1, m1, Lc1, ...
+        print_base({"sam-simple": "sam-simple-chain"}.get(args.model, args.model), args.latex)
+    elif args.builtin is not None:
+        print_base(args.builtin, args.latex)
+    else:
+        from ..model.urdf import load_urdf
+
+        print_base(args.urdf, args.latex, model=load_urdf(args.urdf, root=args.root, tip=args.tip))
     return _exit.OK

@@ -149,12 +149,16 @@ def _validation_text(result, log) -> str:
     return "\n".join(lines) + "\n"
 
 
-def print_base(name: str, latex: bool = False) -> None:
-    """Print the base parameters of a ``--model`` name, for the SAM chains in the thesis's symbols."""
+def print_base(name: str, latex: bool = False, model=None) -> None:
+    """Print the base parameters of a ``--model`` name (or of ``model``, labelled ``name``).
+
+    The SAM chains are written in the thesis's symbols; other models in their standard
+    parameters' names.
+    """
     from ..dynamics.symbolic import SAM_COMPLEX_SYMBOLS, SAM_SIMPLE_SYMBOLS
     from ..identify import base_parameters, chain_parameter_expressions
 
-    model = build_model(name)
+    model = build_model(name) if model is None else model
     base = base_parameters(model)
     chain, symbols = {"sam-complex": (getattr(model, "base", None), SAM_COMPLEX_SYMBOLS),
                       "sam-simple-chain": (model, SAM_SIMPLE_SYMBOLS)}.get(name, (None, None))
