@@ -16,7 +16,8 @@ from robotadapt import config, sam
 from robotadapt.config._toml import dumps
 from robotadapt.errors import ConfigError
 
-SCENARIOS = [name for name in config.builtin_names() if name != "thesis"]
+SCENARIOS = [name for name in config.builtin_names() if name not in ("thesis", "ur5-payload")]  # the thesis scenarios
+# (ur5-payload, beyond the thesis, is checked in tests/test_scenarios_any_robot.py)
 
 MINIMAL = """
 [scenario]

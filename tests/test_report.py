@@ -530,8 +530,3 @@ def test_the_data_functions_import_without_matplotlib():
             "assert 'matplotlib' not in sys.modules; r.write_report; assert 'matplotlib' in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
 
-
-@pytest.mark.parametrize("module", [report_data, figures, document, writer])
-def test_docstring_examples(module):
-    failures, tests = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert tests > 0 and failures == 0

@@ -312,7 +312,8 @@ def test_every_builtin_runs_short(short_thesis):
     assert summary.ok, summary.failures
     top = json.loads((out / "metrics.json").read_text())
     assert top["scenario"] == "thesis" and top["status"] == "completed"
-    assert set(top["scenarios"]) == {n for n in config.builtin_names() if n != "thesis"}
+    # every built-in but the suite and ur5-payload (beyond the thesis: tests/test_scenarios_any_robot.py)
+    assert set(top["scenarios"]) == {n for n in config.builtin_names() if n not in ("thesis", "ur5-payload")}
     for name, document in top["scenarios"].items():
         assert json.loads((out / name / "metrics.json").read_text()) == document
         assert config.load(out / name / "scenario.toml").name == name

@@ -10,24 +10,11 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..errors import ConfigError
+from ._catalog import BUILTIN_DIR, builtin_names
 from ._reader import Reader
+from ._robots import resolve_urdf_paths
 from ._toml import dumps
 from .schema import Scenario, Suite, parse_scenario
-
-BUILTIN_DIR = Path(__file__).parent / "builtin"
-"""Directory of the built-in scenario files (package data)."""
-
-
-def builtin_names() -> tuple[str, ...]:
-    """Names of the built-in scenarios and suites, sorted.
-
-    Examples
-    --------
-    >>> "thesis-case3" in builtin_names()
-    True
-    """
-    return tuple(sorted(path.stem for path in BUILTIN_DIR.glob("*.toml")))
-
 
 def file_kind(path: Path) -> str | None:
     """What ``path`` is when it is not a regular file: ``"a directory"``, ``"a character device"``...
@@ -187,11 +174,14 @@ def merge(base: Mapping, override: Mapping) -> dict:
 
 
 def expand(path: Path, label: str, chain: tuple[Path, ...] = ()) -> dict:
-    """The file's data with its ``scenario.base`` (a built-in name or a path relative to it) merged under it."""
+    """The file's data with its ``scenario.base`` (a built-in name or a path relative to it) merged under it.
+
+    ``urdf`` paths of the file (plant, controller models) are made absolute relative to the file.
+    """
     resolved = path.resolve()
     if resolved in chain:
         raise ConfigError(f"{label}: scenario.base forms a cycle through {', '.join(str(p) for p in chain)}")
-    return _resolve(read_toml(path, label), path.parent, label, chain + (resolved,))
+    return _resolve(resolve_urdf_paths(read_toml(path, label), path.parent), path.parent, label, chain + (resolved,))
 
 
 def _resolve(data: dict, directory: Path, label: str, chain: tuple[Path, ...] = ()) -> dict:
@@ -366,8 +356,8 @@ def load(source, overrides: Mapping[str, object] | None = None) -> Scenario | Su
 
 
 def loads(text: str, source: str = "<string>", overrides: Mapping[str, object] | None = None) -> Scenario | Suite:
-    """:func:`load` from TOML text (``base`` names resolve to built-ins, or files relative to the working directory)."""
-    data = _resolve(parse_toml_text(text, source), Path.cwd(), source)
+    """:func:`load` from TOML text (``base`` names and ``urdf`` paths resolve relative to the working directory)."""
+    data = _resolve(resolve_urdf_paths(parse_toml_text(text, source), Path.cwd()), Path.cwd(), source)
     return parse(data, source, overrides)
 
 

@@ -23,6 +23,7 @@ from ..errors import ConfigError, ModelError
 from ..sim import limits
 from ..reference import SAM_WORKSPACE, THESIS_FORCE_GAIN, THESIS_PUSHES, THESIS_START, PUSH_SHAPES
 from ._reader import _MISSING, Reader
+from ._robots import RobotSpec, checked_chain, gravity_magnitude, is_robot_table, link_names, read_robot
 
 PARAMETER_SETS = MappingProxyType({
     "table-4.1-true": sam.TABLE_4_1_TRUE,
@@ -41,7 +42,7 @@ ADAPTIVE_KINDS = ("spong_ortega", "craig", "slotine_li")
 GRAVITY_MODES = ("as-derived", "balanced")
 """Plant gravity: ``as-derived`` (the 3R arm's own gravity) or ``balanced`` (counterweighted, ``G = 0``)."""
 CONTROLLER_GRAVITY_MODES = ("as-plant",) + GRAVITY_MODES
-REFERENCE_KINDS = ("operator-force", "sinusoids")
+REFERENCE_KINDS = ("operator-force", "sinusoids", "waypoints")
 EVENT_KINDS = ("payload",)
 SCENARIO_KINDS = ("simulation", "model-comparison")
 TIMESERIES_FORMATS = ("csv", "netcdf")
@@ -53,6 +54,11 @@ GAIN_SPEC_KEYS = ("damping_ratio", "settling_time", "natural_frequency", "natura
 SETTLING_RULES = ("envelope", "exact", "simple")
 GRAVITY_PARAMETER = "theta_g"
 N_COORDINATES = 2  # both SAM models are in (theta1, x)
+SAM_COORDINATES = ("theta1", "x")
+ROBOT_PLANT_MODEL = "chain"
+"""``PlantSpec.model`` of a plant described by a robot table (``builtin``, ``urdf`` or ``dh``)."""
+ROBOT_CONTROLLER_MODELS = ("plant", "robot")
+"""``ControllerSpec.model`` on a robot plant: ``"plant"`` (the plant's own description) or ``"robot"`` (a table)."""
 SEED_MAX = 2**63 - 1
 """Largest ``noise.seed``: the noise generator's key is made from a signed 64-bit integer."""
 
@@ -100,7 +106,7 @@ def scenario_memory_bytes(scenario) -> int:
     ``V``, ``G`` of both models. It is a lower bound of the peak: the integrator's working
     memory and the files' text come on top.
     """
-    n = N_COORDINATES
+    n = scenario.plant.n_dof
     samples = _sample_count(scenario.simulation)
     total = samples * (1 + 3 * n) * limits.BYTES_PER_FLOAT
     total += sum(limits.estimate_run_memory(samples, n, len(c.parameter_names)) for c in scenario.controllers)
@@ -180,18 +186,53 @@ class PlantSpec:
     branch: str
     gravity: str
     g: float
+    robot: RobotSpec | None = None
 
     @property
     def effective_g(self) -> float:
         """The gravity the plant is simulated with: ``g``, or 0 when ``balanced`` (m/s^2)."""
         return 0.0 if self.gravity == "balanced" else self.g
 
+    def chain(self):
+        """A robot plant's :class:`~robotadapt.Chain` (gravity off when ``balanced``); ``None`` for the SAM."""
+        from ._robots import build_chain
+
+        return None if self.robot is None else build_chain(self.robot, self.gravity == "balanced")
+
+    @property
+    def n_dof(self) -> int:
+        """Number of coordinates (2 for the SAM models)."""
+        return N_COORDINATES if self.robot is None else self.chain().n_dof
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        """``("theta1", "x")`` for the SAM, the chain's ``q1 .. qn`` otherwise."""
+        return SAM_COORDINATES if self.robot is None else self.chain().coordinate_names
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """A robot plant's link names (base outwards; empty for the SAM)."""
+        return () if self.robot is None else link_names(self.chain())
+
     def to_dict(self) -> dict:
+        if self.robot is not None:
+            return {**self.robot.to_dict(), "gravity": self.gravity}
         return {"model": self.model, **_parameters_dict(self.parameter_set, self.parameters), "R": self.R,
                 "Z": self.Z, "branch": self.branch, "gravity": self.gravity, "g": self.g}
 
 
+def _robot_plant(reader: Reader) -> PlantSpec:
+    robot = read_robot(reader)
+    gravity = reader.string("gravity", GRAVITY_MODES, default="as-derived")
+    reader.finish()
+    chain = checked_chain(robot, reader, gravity == "balanced")
+    return PlantSpec(model=ROBOT_PLANT_MODEL, parameter_set=None, parameters=MappingProxyType({}), R=sam.R_DEFAULT,
+                     Z=sam.Z_DEFAULT, branch="elbow_up", gravity=gravity, g=gravity_magnitude(chain), robot=robot)
+
+
 def _plant(reader: Reader) -> PlantSpec:
+    if is_robot_table(reader):
+        return _robot_plant(reader)
     model = reader.string("model", PLANT_MODELS, default="sam-complex")
     parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.1-true")
     spec = PlantSpec(
@@ -222,11 +263,17 @@ class Push:
 class ReferenceSpec:
     """The desired trajectory.
 
-    ``kind = "operator-force"``: the handle-force admittance of thesis eqs 4.1-4.6
+    ``kind = "operator-force"`` (SAM plants): the handle-force admittance of thesis eqs 4.1-4.6
     (:func:`robotadapt.reference.sam_admittance`) driven by bell-shaped ``pushes``; fields
     ``pushes, shape, k_f (m/(N s)), start (theta1 rad, x m), x_range (m), filter_bandwidth
     (rad/s), admittance_mass (kg)``. ``kind = "sinusoids"``: ``amplitude, frequency (Hz),
-    phase (rad), offset`` per coordinate (:func:`robotadapt.reference.sinusoids`).
+    phase (rad), offset`` per coordinate (:func:`robotadapt.reference.sinusoids`), one row of
+    ``n`` per harmonic. ``kind = "waypoints"``: piecewise quintic through the keys ``q`` (one
+    row of ``n`` per waypoint, rad or m) at ``times`` (s, from 0), optional ``qd``, ``qdd``
+    (default rest) (:func:`robotadapt.reference.waypoints`), held in the fields
+    ``waypoint_times``, ``waypoint_q``, ``waypoint_qd``, ``waypoint_qdd``;
+    the last waypoint is held to the end of the run, and a run shorter than the waypoints
+    ends early.
     """
 
     kind: str
@@ -241,6 +288,10 @@ class ReferenceSpec:
     frequency: tuple = ()
     phase: tuple = ()
     offset: tuple = ()
+    waypoint_times: tuple = ()
+    waypoint_q: tuple = ()
+    waypoint_qd: tuple | None = None
+    waypoint_qdd: tuple | None = None
 
     def x_span(self) -> tuple[float, float]:
         """The interval of ``x`` (m) the reference is meant to stay in (checked against the plant's reach)."""
@@ -261,27 +312,63 @@ class ReferenceSpec:
                 if getattr(self, key) is not None:
                     data[key] = getattr(self, key)
             return data
+        if self.kind == "waypoints":
+            data = {"kind": self.kind, "times": _floats(self.waypoint_times),
+                    "q": [_floats(row) for row in self.waypoint_q]}
+            for key, rows in (("qd", self.waypoint_qd), ("qdd", self.waypoint_qdd)):
+                if rows is not None:
+                    data[key] = [_floats(row) for row in rows]
+            return data
         return {"kind": self.kind, "amplitude": [_floats(row) for row in self.amplitude],
                 "frequency": [_floats(row) for row in self.frequency],
                 "phase": [_floats(row) for row in self.phase], "offset": _floats(self.offset)}
 
 
-def _harmonics(reader: Reader, key: str, default, *, nonnegative=False):
-    """``(K, 2)`` numbers: one row per harmonic; a flat pair is one harmonic."""
+def _row_words(names) -> str:
+    """``"a pair [theta1, x] of numbers"`` (the SAM) or ``"a row [q1, q2, q3] of 3 numbers"``."""
+    if tuple(names) == SAM_COORDINATES:
+        return "a pair [theta1, x] of numbers"
+    return f"a row [{', '.join(names)}] of {len(names)} numbers"
+
+
+def _harmonics(reader: Reader, key: str, default, names=SAM_COORDINATES, *, nonnegative=False,
+               what="harmonic"):
+    """``(K, n)`` numbers: one row per harmonic (or waypoint); a flat row is one."""
     value = reader.raw(key, default)
-    expected = "a pair [theta1, x] of numbers or an array of such pairs (one per harmonic)"
+    plural = "pairs" if tuple(names) == SAM_COORDINATES else "rows"
+    expected = f"{_row_words(names)} or an array of such {plural} (one per {what})"
     rows = value if isinstance(value, list) and value and isinstance(value[0], list) else [value]
     result = []
     for index, row in enumerate(rows):
-        if not isinstance(row, list) or len(row) != N_COORDINATES:
+        if not isinstance(row, list) or len(row) != len(names):
             raise reader.error(key, expected, value)
         result.append(tuple(reader.check_number(f"{key}[{index}]", item, nonnegative=nonnegative) for item in row))
     return tuple(result)
 
 
-def _reference(reader: Reader) -> ReferenceSpec:
+def _waypoints(reader: Reader, names) -> ReferenceSpec:
+    times = reader.numbers("times", None, scalar_ok=False, nonnegative=True, unit="s")
+    if len(times) < 2 or times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:])):
+        raise reader.error("times", "at least 2 strictly increasing waypoint times from 0 s", list(times))
+    rows = {}
+    for key in ("q", "qd", "qdd"):
+        rows[key] = None if key != "q" and not reader.has(key) else _harmonics(reader, key, _MISSING, names,
+                                                                                 what="waypoint")
+        if rows[key] is not None and len(rows[key]) != len(times):
+            raise reader.error(key, f"{len(times)} rows, one per waypoint time", [list(r) for r in rows[key]])
+    return ReferenceSpec(kind="waypoints", x_range=None, waypoint_times=tuple(times), waypoint_q=rows["q"],
+                         waypoint_qd=rows["qd"], waypoint_qdd=rows["qdd"])
+
+
+def _reference(reader: Reader, plant: PlantSpec) -> ReferenceSpec:
     kind = reader.string("kind", REFERENCE_KINDS)
-    if kind == "operator-force":
+    names = plant.coordinate_names
+    if kind == "operator-force" and plant.robot is not None:
+        raise reader.error("kind", 'a reference for a robot plant, "sinusoids" or "waypoints" ("operator-force" is '
+                                   'the SAM handle-force admittance)', kind)
+    if kind == "waypoints":
+        spec = _waypoints(reader, names)
+    elif kind == "operator-force":
         raw = reader.raw("pushes", "thesis")
         if raw == "thesis":
             pushes = tuple(Push(float(s), float(d), (float(f[0]), float(f[1]))) for s, d, f in THESIS_PUSHES)
@@ -311,9 +398,9 @@ def _reference(reader: Reader) -> ReferenceSpec:
             admittance_mass=reader.number("admittance_mass", None, positive=True, unit="kg"),
         )
     else:
-        amplitude = _harmonics(reader, "amplitude", _MISSING)
-        frequency = _harmonics(reader, "frequency", _MISSING, nonnegative=True)
-        phase = _harmonics(reader, "phase", [0.0, 0.0])
+        amplitude = _harmonics(reader, "amplitude", _MISSING, names)
+        frequency = _harmonics(reader, "frequency", _MISSING, names, nonnegative=True)
+        phase = _harmonics(reader, "phase", [0.0] * len(names), names)
         if len(frequency) != len(amplitude):
             raise reader.error("frequency", f"{len(amplitude)} pair(s), one per harmonic of amplitude",
                                [list(f) for f in frequency])
@@ -321,7 +408,7 @@ def _reference(reader: Reader) -> ReferenceSpec:
             raise reader.error("phase", f"1 or {len(amplitude)} pair(s)", [list(p) for p in phase])
         if len(phase) != len(amplitude):
             phase = phase * len(amplitude)
-        offset = reader.numbers("offset", N_COORDINATES, scalar_ok=False, unit="rad, m")
+        offset = reader.numbers("offset", len(names), scalar_ok=False, unit="rad, m")
         spec = ReferenceSpec(kind=kind, amplitude=amplitude, frequency=frequency, phase=phase, offset=tuple(offset),
                              x_range=None)
     reader.finish()
@@ -359,7 +446,7 @@ class SimulationSpec:
         return data
 
 
-def _simulation(reader: Reader | None) -> SimulationSpec:
+def _simulation(reader: Reader | None, n: int = N_COORDINATES) -> SimulationSpec:
     if reader is None:
         return SimulationSpec()
     spec = SimulationSpec(
@@ -369,7 +456,7 @@ def _simulation(reader: Reader | None) -> SimulationSpec:
         substeps=reader.integer("substeps", 4, minimum=1),
         acceleration=reader.string("acceleration", ACCELERATION_SENSORS, default="ideal"),
         acceleration_time_constant=reader.number("acceleration_time_constant", 0.01, positive=True, unit="s"),
-        torque_limit=reader.numbers("torque_limit", N_COORDINATES, default=None, positive=True, unit="N m, N"),
+        torque_limit=reader.numbers("torque_limit", n, default=None, positive=True, unit="N m, N"),
         divergence_bound=reader.number("divergence_bound", 1e6, positive=True),
         stop_on_workspace_exit=reader.boolean("stop_on_workspace_exit", False),
     )
@@ -403,14 +490,14 @@ class NoiseSpec:
                 "seed": self.seed}
 
 
-def _noise(reader: Reader | None) -> NoiseSpec | None:
+def _noise(reader: Reader | None, n: int = N_COORDINATES) -> NoiseSpec | None:
     if reader is None:
         return None
-    zero = (0.0, 0.0)
+    zero = (0.0,) * n
     spec = NoiseSpec(
-        q_std=reader.numbers("q_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
-        qd_std=reader.numbers("qd_std", N_COORDINATES, default=zero, nonnegative=True, unit="rad/s, m/s"),
-        q_quantum=reader.numbers("q_quantum", N_COORDINATES, default=zero, nonnegative=True, unit="rad, m"),
+        q_std=reader.numbers("q_std", n, default=zero, nonnegative=True, unit="rad, m"),
+        qd_std=reader.numbers("qd_std", n, default=zero, nonnegative=True, unit="rad/s, m/s"),
+        q_quantum=reader.numbers("q_quantum", n, default=zero, nonnegative=True, unit="rad, m"),
         seed=reader.integer("seed", 0, minimum=0, maximum=SEED_MAX,
                             hint=" (the seed of the noise generator is a signed 64-bit integer)"),
     )
@@ -420,22 +507,58 @@ def _noise(reader: Reader | None) -> NoiseSpec | None:
 
 @dataclass(frozen=True)
 class EventSpec:
-    """A plant parameter event: ``kind = "payload"``, the payload mass (kg) from ``time`` (s) on."""
+    """A plant parameter event: ``kind = "payload"``, the payload mass (kg) from ``time`` (s) on.
+
+    On the SAM the payload is the mass ``m3`` of the hand. On a robot plant it is a body
+    attached to link ``link`` (default ``None``: the last link, the tip) from ``time`` on,
+    replacing the previous event's payload: ``mass`` (kg) at ``com`` (m, in the link frame;
+    default the frame origin) with ``inertia`` (3x3 about its COM, kg m^2; default a point
+    mass).
+    """
 
     kind: str
     time: float
     mass: float
+    com: tuple | None = None
+    inertia: tuple | None = None
+    link: str | None = None
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "time": self.time, "mass": self.mass}
+        data = {"kind": self.kind, "time": self.time, "mass": self.mass}
+        if self.com is not None:
+            data["com"] = _floats(self.com)
+        if self.inertia is not None:
+            data["inertia"] = [_floats(row) for row in self.inertia]
+        if self.link is not None:
+            data["link"] = self.link
+        return data
 
 
-def _events(readers: list[Reader], duration: float) -> tuple[EventSpec, ...]:
+def _payload_body(reader: Reader, plant) -> dict:
+    """A robot plant's payload keys ``com``, ``inertia``, ``link``; none of them on the SAM."""
+    from ._robots import _inertia_matrix
+
+    if plant is None or plant.robot is None:
+        for key in ("com", "inertia", "link"):
+            if reader.has(key):
+                raise reader.error(key, f"no {key} for a SAM plant (its payload is the hand mass m3); "
+                                        f"a payload body needs a robot plant (builtin, urdf or dh)")
+        return {}
+    com = reader.numbers("com", 3, default=None, scalar_ok=False, unit="m")
+    inertia = reader.raw("inertia", None)
+    link = reader.string("link", default=None)
+    if link is not None and link not in plant.link_names:
+        raise reader.error("link", f"a link of the plant, one of {list(plant.link_names)}", link)
+    return {"com": com, "inertia": None if inertia is None else _inertia_matrix(reader, "inertia", inertia),
+            "link": link}
+
+
+def _events(readers: list[Reader], duration: float, plant: PlantSpec | None = None) -> tuple[EventSpec, ...]:
     events = []
     for reader in readers:
         event = EventSpec(kind=reader.string("kind", EVENT_KINDS, default="payload"),
                           time=reader.number("time", positive=True, unit="s"),
-                          mass=reader.number("mass", nonnegative=True, unit="kg"))
+                          mass=reader.number("mass", nonnegative=True, unit="kg"), **_payload_body(reader, plant))
         if not event.time < duration:
             raise reader.error("time", f"a time inside the run, 0 < time < {duration} s (simulation.duration)",
                                event.time)
@@ -467,8 +590,7 @@ class GainSpec:
                 "kp": _floats(self.kp), "kv": _floats(self.kv)}
 
 
-def _gains(reader: Reader, kind: str) -> GainSpec:
-    n = N_COORDINATES
+def _gains(reader: Reader, kind: str, n: int = N_COORDINATES) -> GainSpec:
     if kind == "slotine_li":
         spec = GainSpec(lambda_=reader.numbers("lambda", n, positive=True, unit="1/s"),
                         kd=reader.numbers("kd", n, positive=True, unit="N s/m, N m s/rad"))
@@ -539,6 +661,10 @@ class AdaptationSpec:
         Motion the regressor is evaluated on.
     initial_estimate : tuple of float or None
         ``p_hat(0)``; default the controller model's nominal parameters.
+    adapt : tuple of str or None
+        Robot models only: the link names (each standing for its 10 standard inertial
+        parameters) and parameter names (``m_<link>``...) adapted; the others stay at their
+        nominal values. ``None`` adapts every link's 10.
     """
 
     gamma: tuple[float, ...]
@@ -549,29 +675,36 @@ class AdaptationSpec:
     dead_zone: float = 0.0
     regressor_signals: str = "measured"
     initial_estimate: tuple[float, ...] | None = None
+    adapt: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict:
         data = {"gamma": _floats(self.gamma), "psi": _floats(self.psi), "lower": _floats(self.lower),
                 "upper": _floats(self.upper), "sigma": self.sigma, "dead_zone": self.dead_zone,
                 "regressor_signals": self.regressor_signals}
+        if not self.psi:  # Slotine-Li has no psi, and its file may not name one
+            del data["psi"]
         if self.initial_estimate is not None:
             data["initial_estimate"] = _floats(self.initial_estimate)
+        if self.adapt is not None:
+            data["adapt"] = list(self.adapt)
         return data
 
 
-def _adaptation(reader: Reader, names: tuple[str, ...], gains: GainSpec, kind: str) -> AdaptationSpec:
+def _adaptation(reader: Reader, names: tuple[str, ...], gains: GainSpec, kind: str,
+                coordinates: tuple[str, ...] = SAM_COORDINATES, adapt: tuple[str, ...] | None = ()) -> AdaptationSpec:
     k = len(names)
-    gamma = reader.numbers("gamma", k, positive=True, names=names, scalar_ok=False)
+    robot = coordinates != SAM_COORDINATES
+    gamma = reader.numbers("gamma", k, positive=True, names=names, scalar_ok=robot)
     if kind == "slotine_li":
         psi = ()
         if reader.has("psi"):
             raise reader.error("psi", "no psi for slotine_li (its sliding surface uses gains.lambda)")
         reader.raw("psi", None)
     else:
-        psi = reader.numbers("psi", N_COORDINATES, default=None, unit="1/s")
+        psi = reader.numbers("psi", len(coordinates), default=None, unit="1/s")
         psi = tuple(v / 2.0 for v in gains.kv) if psi is None else psi
         try:
-            require_spr(gains.kp, gains.kv, psi, joint_names=("theta1", "x"))
+            require_spr(gains.kp, gains.kv, psi, joint_names=coordinates)
         except ConfigError as error:
             raise _prefixed(error, reader, "psi") from None
     lower = reader.numbers("lower", k, default=(-math.inf,) * k, finite=False, names=names)
@@ -589,7 +722,7 @@ def _adaptation(reader: Reader, names: tuple[str, ...], gains: GainSpec, kind: s
         sigma=reader.number("sigma", 0.0, nonnegative=True, unit="1/s"),
         dead_zone=reader.number("dead_zone", 0.0, nonnegative=True),
         regressor_signals=reader.string("regressor_signals", REGRESSOR_SIGNALS, default="measured"),
-        initial_estimate=initial,
+        initial_estimate=initial, adapt=adapt or None,
     )
     reader.finish()
     return spec
@@ -606,9 +739,10 @@ class ControllerSpec:
     kind : str
         One of :data:`CONTROLLER_KINDS`.
     model : str
-        One of :data:`CONTROLLER_MODELS`.
+        One of :data:`CONTROLLER_MODELS` on a SAM plant; on a robot plant ``"plant"`` (the
+        plant's own description: an exact model) or ``"robot"`` (its own description, ``robot``).
     parameter_set, parameters
-        The controller model's nominal SAM parameters (the thesis's ``P_o``).
+        The controller model's nominal SAM parameters (the thesis's ``P_o``; empty for a robot model).
     gravity : {"as-derived", "balanced"}
         What the controller's designer assumes about the arm's gravity (``"as-plant"`` in a
         file resolves to the plant's). Sets the augmented model's default nominal ``theta_g``.
@@ -618,6 +752,8 @@ class ControllerSpec:
     gains : GainSpec
     adaptation : AdaptationSpec or None
         Required for adaptive kinds, absent for computed torque.
+    robot : RobotSpec or None
+        A robot model's description (the plant's for ``model = "plant"``).
     """
 
     name: str
@@ -629,12 +765,35 @@ class ControllerSpec:
     gravity_nominal: float | None
     gains: GainSpec
     adaptation: AdaptationSpec | None
+    robot: RobotSpec | None = None
+
+    def chain(self):
+        """A robot model's :class:`~robotadapt.Chain` (gravity off when ``balanced``); ``None`` for the SAM."""
+        from ._robots import build_chain
+
+        return None if self.robot is None else build_chain(self.robot, self.gravity == "balanced")
+
+    @property
+    def model_label(self) -> str:
+        """The model's name for ``metrics.json``: the SAM model, or e.g. ``"plant (builtin:ur5)"``, ``"builtin:ur5 (masses x0.8)"``."""
+        if self.robot is None:
+            return self.model
+        return f"plant ({self.robot.label})" if self.model == "plant" else self.robot.label
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
-        return controller_parameter_names(self.model)
+        if self.robot is None:
+            return controller_parameter_names(self.model)
+        return robot_parameter_names(self.chain(), None if self.adaptation is None else self.adaptation.adapt)
 
     def to_dict(self) -> dict:
+        if self.robot is not None:
+            model = "plant" if self.model == "plant" else self.robot.to_dict()
+            data = {"name": self.name, "kind": self.kind, "model": model, "gravity": self.gravity,
+                    "gains": self.gains.to_dict()}
+            if self.adaptation is not None:
+                data["adaptation"] = self.adaptation.to_dict()
+            return data
         data = {"name": self.name, "kind": self.kind, "model": self.model,
                 **_parameters_dict(self.parameter_set, self.parameters), "gravity": self.gravity}
         if self.gravity_nominal is not None:
@@ -645,11 +804,101 @@ class ControllerSpec:
         return data
 
 
+def robot_parameter_names(chain, adapt: tuple[str, ...] | None = None) -> tuple[str, ...]:
+    """The adapted parameters of a robot model, in the chain's order.
+
+    Every link's 10 standard inertial parameters (``m_<link>``, ``mx_<link>``, ...,
+    ``Izz_<link>``) without ``adapt``; else those ``adapt`` names: a link name stands for its
+    10 parameters, a parameter name for itself.
+
+    Raises
+    ------
+    ModelError
+        For a name that is neither (the message lists the links).
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> robot_parameter_names(ra.robots.robot("planar_2r"), ("tool", "m_link2"))[:3]
+    ('m_link2', 'm_tool', 'mx_tool')
+    """
+    names = chain.parameter_names
+    if adapt is None:
+        return names
+    links = link_names(chain)
+    per_link = len(names) // len(chain.links)
+    chosen = set()
+    for entry in adapt:
+        if entry in links:
+            index = links.index(entry)
+            chosen.update(names[index * per_link:(index + 1) * per_link])
+        elif entry in names:
+            chosen.add(entry)
+        else:
+            raise ModelError(f"{entry!r} is neither a link of the controller's model ({list(links)}) nor one of "
+                             f"its parameters (e.g. m_{links[-1]}, Izz_{links[-1]})")
+    return tuple(name for name in names if name in chosen)
+
+
+def _robot_controller(reader: Reader, plant: PlantSpec, name: str, kind: str) -> ControllerSpec:
+    """A controller of a robot plant: ``model = "plant"`` or a robot table (``builtin``, ``urdf``, ``dh``)."""
+    raw = reader.raw("model", "plant")
+    if raw == "plant":
+        model, robot = "plant", plant.robot
+    elif isinstance(raw, Mapping):
+        model_reader = reader.table("model")
+        if not is_robot_table(model_reader):
+            raise reader.error("model", "a robot description table with one of builtin, urdf, dh", raw)
+        robot = read_robot(model_reader)
+        model_reader.finish()
+        model = "robot"
+    else:
+        raise reader.error("model", 'for a robot plant, "plant" (its own description) or a table describing the '
+                                    'controller\'s arm (builtin = ..., urdf = ... or dh = [...])', raw)
+    gravity = reader.string("gravity", CONTROLLER_GRAVITY_MODES, default="as-plant")
+    gravity = plant.gravity if gravity == "as-plant" else gravity
+    where = model_reader if model == "robot" else reader
+    chain = checked_chain(robot, where, gravity == "balanced")
+    if chain.n_dof != plant.n_dof or chain.coordinate_kinds != plant.chain().coordinate_kinds:
+        raise reader.error("model", f"a model of the plant's {plant.n_dof} coordinates with joint kinds "
+                                    f"{list(plant.chain().coordinate_kinds)}, got {chain.n_dof} with "
+                                    f"{list(chain.coordinate_kinds)}", robot.label)
+    gains = _gains(reader.table("gains", required=True), kind, plant.n_dof)
+    adaptation_reader = reader.table("adaptation")
+    adaptation = None
+    if kind in ADAPTIVE_KINDS:
+        if adaptation_reader is None:
+            raise reader.error("adaptation", f"an [adaptation] table (gamma, ...) for the adaptive kind {kind!r}")
+        adapt = adaptation_reader.raw("adapt", None)
+        if adapt is not None:
+            if not isinstance(adapt, list) or not adapt or not all(isinstance(x, str) for x in adapt) \
+                    or len(set(adapt)) != len(adapt):
+                raise adaptation_reader.error("adapt", "an array of distinct link or parameter names of the "
+                                                       "controller's model", adapt)
+            adapt = tuple(adapt)
+        try:
+            names = robot_parameter_names(chain, adapt)
+        except ModelError as error:
+            raise _prefixed(error, adaptation_reader, "adapt") from None
+        adaptation = _adaptation(adaptation_reader, names, gains, kind, plant.coordinate_names, adapt)
+    elif adaptation_reader is not None:
+        raise reader.error("adaptation", f"no [adaptation] table for the non-adaptive kind {kind!r}",
+                           adaptation_reader.data)
+    reader.finish()
+    return ControllerSpec(name=name, kind=kind, model=model, parameter_set=None, parameters=MappingProxyType({}),
+                          gravity=gravity, gravity_nominal=None, gains=gains, adaptation=adaptation, robot=robot)
+
+
 def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
     from ..study.sam_terms import sam_gravity_parameter
 
     name = reader.name("name", "a non-empty run name")
     kind = reader.string("kind", CONTROLLER_KINDS)
+    if plant.robot is not None:
+        return _robot_controller(reader, plant, name, kind)
+    if isinstance(reader.data.get("model"), Mapping) or reader.data.get("model") == "plant":
+        raise reader.error("model", f"one of {list(CONTROLLER_MODELS)} for a SAM plant (a robot model needs a robot "
+                                    f"plant: builtin, urdf or dh in [plant])", reader.data.get("model"))
     model = reader.string("model", CONTROLLER_MODELS, default="sam-simple")
     parameter_set, parameters = _parameters(reader, None if reader.has("parameters") else "table-4.2-estimated")
     gravity = reader.string("gravity", CONTROLLER_GRAVITY_MODES, default="as-plant")
@@ -861,11 +1110,12 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
     head.raw("base", None)  # consumed by the loader
     head.finish()
     plant = _plant(root.table("plant", required=True))
-    reference = _reference(root.table("reference", required=True))
-    _check_workspace(plant, reference, root)
-    simulation = _simulation(root.table("simulation"))
-    noise = _noise(root.table("noise"))
-    events = _events(root.tables("events"), simulation.duration)
+    reference = _reference(root.table("reference", required=True), plant)
+    if plant.robot is None:
+        _check_workspace(plant, reference, root)
+    simulation = _simulation(root.table("simulation"), plant.n_dof)
+    noise = _noise(root.table("noise"), plant.n_dof)
+    events = _events(root.tables("events"), simulation.duration, plant)
     controller_readers = root.tables("controllers")
     outputs = _outputs(root.table("outputs"))
     analysis = _analysis(root.table("analysis"))
@@ -890,6 +1140,12 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
             raise root.error("comparison", 'a [comparison] table (model, parameter_set) for "model-comparison"')
         comparison = _comparison(comparison_reader)
         controllers = ()
+    if kind == "model-comparison" and plant.robot is not None:
+        raise root.error("scenario.kind", '"simulation" for a robot plant (the model comparison is the SAM\'s '
+                                          'Figure 2.4)', kind)
+    if analysis.best_fit and plant.robot is not None:
+        raise root.error("analysis.best_fit", "false for a robot plant (the best fit is the SAM's case-1 analysis)",
+                         True)
     if analysis.best_fit and not any(c.adaptation is not None for c in controllers):
         raise root.error("analysis.best_fit", "an adaptive controller to compare with the best fit (or best_fit = false)")
     root.finish()

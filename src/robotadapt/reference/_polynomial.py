@@ -73,6 +73,47 @@ def waypoints(times, q, qd=None, qdd=None, *, dt) -> Trajectory:
     return Trajectory(t, position, velocity, acceleration, dt=dt)
 
 
+def waypoints_for_run(times, q, qd=None, qdd=None, *, duration, dt) -> Trajectory:
+    """:func:`waypoints` over a run of ``duration``: held at rest at the last waypoint, cut at the run's end.
+
+    A run longer than the waypoints gets one more waypoint at ``duration``, at the last
+    position at rest (a last waypoint given at rest is simply held); a run shorter than the
+    waypoints ends on the trajectory's sample at ``duration``. Waypoint times need not be
+    multiples of ``dt`` (only the sampling is).
+
+    Parameters
+    ----------
+    times, q, qd, qdd
+        As for :func:`waypoints` (``times[0] = 0``).
+    duration, dt : float
+        The run's length and sample period (s); ``duration`` a whole multiple of ``dt``.
+
+    Returns
+    -------
+    Trajectory
+        ``duration / dt + 1`` samples.
+
+    Examples
+    --------
+    >>> traj = waypoints_for_run([0.0, 1.0], [[0.0], [1.0]], duration=2.0, dt=0.5)
+    >>> [float(v) for v in traj.q[:, 0]]   # the move of 1 s, then held
+    [0.0, 0.5, 1.0, 1.0, 1.0]
+    >>> waypoints_for_run([0.0, 1.0], [[0.0], [1.0]], duration=0.5, dt=0.5).q[:, 0].tolist()
+    [0.0, 0.5]
+    """
+    times = np.asarray(times, dtype=float)
+    q = np.asarray(q, dtype=float)
+    rates = [np.zeros_like(q) if v is None else np.asarray(v, dtype=float) for v in (qd, qdd)]
+    n_samples = sample_count(duration, dt)
+    end = max(float(duration), float(np.ceil(times[-1] / dt - 1e-9) * dt))
+    if end > times[-1]:
+        times = np.append(times, end)
+        q = np.vstack([q, q[-1:]])
+        rates = [np.vstack([r, np.zeros_like(r[-1:])]) for r in rates]
+    full = waypoints(times, q, *rates, dt=dt)
+    return Trajectory(full.t[:n_samples], full.q[:n_samples], full.qd[:n_samples], full.qdd[:n_samples], dt=dt)
+
+
 def point_to_point(q0, q1, *, duration, dt, qd0=0.0, qd1=0.0, qdd0=0.0, qdd1=0.0) -> Trajectory:
     """A quintic move from ``q0`` to ``q1`` in ``duration`` seconds, per coordinate.
 

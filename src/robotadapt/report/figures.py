@@ -216,6 +216,31 @@ def figure_errors(t, error, names, kinds, colour, *, title, events=()):
     return figure
 
 
+def figure_torques(t, tau, names, kinds, colour, *, title, events=()):
+    """Commanded generalized force of each coordinate over time (arms beyond the thesis's two coordinates).
+
+    Parameters
+    ----------
+    t : (K,) s
+    tau : (K, n) N m or N per coordinate
+    names, kinds : sequence of str, length n
+    colour : str
+    title : str
+    events : sequence of (float, str)
+    """
+    n = len(names)
+    figure, axes = _figure(n, 1, row_height=1.8, width=8.5)
+    for j in range(n):
+        axis = axes[j, 0]
+        axis.plot(t, tau[:, j], color=colour, label="commanded force")
+        axis.set_ylabel(f"{names[j]} ({FORCE_UNITS[kinds[j]]})")
+    _mark_events(axes, events)
+    _finish_grid(axes, _filled(axes.shape, n))
+    _figure_legend(figure, axes[0, 0])
+    figure.suptitle(title)
+    return figure
+
+
 def figure_parameters(t, estimates, names, units, colour, *, title, events=()):
     """Parameter estimates over time, one panel per parameter (thesis Figures 4.3, 4.7, 4.16).
 

@@ -50,6 +50,11 @@ THESIS_CAPTIONS = {
 }
 """The thesis's captions of the figures the report reproduces, by figure number."""
 
+DYNAMIC_TERMS_MAX_DOF = 3
+"""Arms with more coordinates get a commanded-force figure per run instead of the controller-model-against-plant
+terms figure (``n`` diagonal entries, ``V`` and ``G`` panels, and a mass matrix per sample that takes minutes to
+compile for a 6-joint arm on a small machine)."""
+
 _THESIS_FIGURES = {
     ("model_comparison", None, None): "2.4",
     **{("reference", case, None): "4.2" for case in (1, 2, 3)},
@@ -535,6 +540,13 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
                                        f"The controller's parameter estimates over time, run {key} "
                                        f"({run.controller_kind}).", number, _thesis_note([number])))
 
+        if len(names) > DYNAMIC_TERMS_MAX_DOF:
+            figure = fig.figure_torques(t, np.asarray(result.tau)[index], names, kinds, colours[key], events=events,
+                                        title=f"commanded forces · {base} / {key}")
+            blocks.append(figures.save(figure, f"{base}_torques_{key}",
+                                       f"Commanded generalized force of each coordinate over time, run {key} "
+                                       f"({run.controller_kind}).", None))
+            continue
         number = thesis_figure_number("dynamic_terms", case, adaptive)
         terms = run_dynamic_terms(run)
         model_label = "controller model at its estimate" if adaptive else "controller model (fixed)"

@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model.chain import Chain
+from ..model.inertia import combine_bodies
 from ..model.linear import LinearParameterModel
 
 
@@ -103,24 +104,81 @@ def with_link_mass(model, link: int, mass):
             raise ModelError(f"the payload mass must be a number (kg), got {mass!r}") from None
         if value.shape != () or not value >= 0 or not np.isfinite(value):
             raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
+    chain, path, index = _link_of(model, link)
+    loaded = eqx.tree_at(lambda c: c.links[index].mass, chain, jnp.asarray(mass, dtype=float))
+    return _with_chain(model, path, loaded).parameters
+
+
+def _link_of(model, link: int):
+    """The chain under ``model``, the path to it and the non-negative index of ``link``."""
     chain, path = _chain_of(model)
     links = chain.links
     index = link if link >= 0 else len(links) + link
     if not 0 <= index < len(links):
         raise ModelError(f"link index {link} is out of range for a {len(links)}-link chain")
-    loaded = eqx.tree_at(lambda c: c.links[index].mass, chain, jnp.asarray(mass, dtype=float))
-    if path:
-        def locate(m):
-            for attribute in path:
-                m = getattr(m, attribute)
-            return m
-
-        return eqx.tree_at(locate, model, loaded).parameters
-    return loaded.parameters
+    return chain, path, index
 
 
-def payload_schedule(plant, events: Sequence[tuple[float, float]], link: int = -1):
+def _with_chain(model, path, chain):
+    """``model`` with the chain found at ``path`` (attribute names) replaced by ``chain``."""
+    if not path:
+        return chain
+
+    def locate(m):
+        for attribute in path:
+            m = getattr(m, attribute)
+        return m
+
+    return eqx.tree_at(locate, model, chain)
+
+
+def with_payload(model, link: int, mass, com=(0.0, 0.0, 0.0), inertia=None):
+    """Parameters of ``model`` with a payload body rigidly attached to chain link ``link``.
+
+    The payload (``mass`` kg at ``com``, m in the link frame, with ``inertia`` about its COM,
+    kg m^2 in the link frame's axes; default a point mass) and the link's own body become one
+    body (:func:`robotadapt.model.inertia.combine_bodies`: the link's 10 standard inertial
+    parameters plus the payload's). ``mass = 0`` gives the unloaded parameters.
+
+    Returns
+    -------
+    jax.Array, shape (n_params,)
+
+    Raises
+    ------
+    ModelError
+        For a negative or non-finite mass, a link the chain does not have, or a model not
+        built on a chain (e.g. a lumped :class:`~robotadapt.model.linear.LinearParameterModel`).
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> arm = ra.robots.robot("planar_2r")
+    >>> loaded = with_payload(arm, -1, 3.0, com=[0.1, 0.0, 0.0])
+    >>> [round(float(v), 12) for v in loaded[20:22]]   # the tool link: m, m cx
+    [3.0, 0.3]
+    """
+    value = np.asarray(mass, dtype=float)
+    if value.shape != () or not value >= 0 or not np.isfinite(value):
+        raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
+    chain, path, index = _link_of(model, link)
+    body = chain.links[index]
+    inertia = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+    total, centre, tensor = combine_bodies([(float(body.mass), np.asarray(body.com), np.asarray(body.inertia)),
+                                            (float(value), np.asarray(com, dtype=float), inertia)])
+    loaded = eqx.tree_at(lambda c: [c.links[index].mass, c.links[index].com, c.links[index].inertia], chain,
+                         [jnp.asarray(total), jnp.asarray(centre), jnp.asarray(tensor)])
+    return _with_chain(model, path, loaded).parameters
+
+
+def payload_schedule(plant, events: Sequence[tuple], link: int = -1, *, attach: bool = False):
     """A schedule of payload masses: ``events = [(time, mass), ...]`` on chain link ``link``.
+
+    By default (the SAM, whose last link *is* the payload) each event sets the link's mass
+    (:func:`with_link_mass`). With ``attach`` each event is ``(time, mass[, com[, inertia[,
+    link]]])`` (``None`` for a default; an event's own ``link`` index replaces ``link``) and
+    attaches that payload to the link's own body from its time on, replacing the previous
+    event's (:func:`with_payload`).
 
     Examples
     --------
@@ -132,7 +190,15 @@ def payload_schedule(plant, events: Sequence[tuple[float, float]], link: int = -
     >>> float(schedule.at(1.0)[30]), float(schedule.at(2.5)[30])
     (10.0, 225.0)
     """
-    return ParameterSchedule.steps(plant.parameters, [(time, with_link_mass(plant, link, mass)) for time, mass in events])
+    if not attach:
+        return ParameterSchedule.steps(plant.parameters,
+                                       [(time, with_link_mass(plant, link, mass)) for time, mass in events])
+    steps = []
+    for event in events:
+        time, mass, com, inertia, own = (tuple(event) + (None, None, None))[:5]
+        steps.append((time, with_payload(plant, link if own is None else own, mass,
+                                         (0.0, 0.0, 0.0) if com is None else com, inertia)))
+    return ParameterSchedule.steps(plant.parameters, steps)
 
 
 class MeasurementNoise(eqx.Module):

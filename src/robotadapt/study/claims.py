@@ -98,7 +98,7 @@ def _plant_note(scenario) -> str:
     if scenario.plant.gravity == "balanced":
         return "Balanced plant (G = 0): the remaining mismatch is the simple model's inertia and Coriolis terms."
     return ("As-derived plant: the simple model has no gravity term, so the constrained arm's horizontal gravity "
-            "force (several hundred N, docs/thesis-notes.md §5) acts on the x row as an unmodelled disturbance.")
+            "force (several hundred N: +518 N at x = 0.5 m, -239 N at x = 2.0 m) acts on the x row as an unmodelled disturbance.")
 
 
 def _case1(scenario, runs) -> list[Claim]:

@@ -40,10 +40,13 @@ import numpy as np
 from .. import sam
 from .._io import remove_partials, write_text_atomic
 from ..config import Scenario, Suite, to_toml
+from ..config._robots import link_names
 from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
 from ..dynamics.terms import inverse_dynamics, mass_matrix, regressor, regressor_offset
 from ..errors import ModelError, SimulationError
+from ..model.linear import LinearParameterModel
 from ..reference import push_pattern, sam_admittance, sinusoids
+from ..reference._polynomial import waypoints_for_run
 from ..sim import (
     MeasurementNoise,
     SensorOptions,
@@ -78,8 +81,13 @@ Progress = Callable[[int, int, str], None]
 
 
 def build_plant(scenario: Scenario):
-    """The plant model at its initial parameters (balanced: simulated with ``g = 0``)."""
+    """The plant model at its initial parameters (balanced: simulated with ``g = 0``).
+
+    A robot plant (``builtin``, ``urdf``, ``dh``) is its :class:`~robotadapt.Chain`.
+    """
     spec = scenario.plant
+    if spec.robot is not None:
+        return spec.chain()
     params = dict(spec.parameters)
     if spec.model == "sam-complex":
         return sam.complex_model(params, R=spec.R, Z=spec.Z, branch=spec.branch, g=spec.effective_g)
@@ -94,15 +102,33 @@ def build_reference(scenario: Scenario):
         return sam_admittance(profile, duration=simulation.duration, dt=simulation.dt, k_f=spec.k_f,
                               q0=list(spec.start), x_range=spec.x_range, filter_bandwidth=spec.filter_bandwidth,
                               admittance_mass=spec.admittance_mass)
+    if spec.kind == "waypoints":
+        return waypoints_for_run(np.asarray(spec.waypoint_times), np.asarray(spec.waypoint_q),
+                                 None if spec.waypoint_qd is None else np.asarray(spec.waypoint_qd),
+                                 None if spec.waypoint_qdd is None else np.asarray(spec.waypoint_qdd),
+                                 duration=simulation.duration, dt=simulation.dt)
     return sinusoids(np.asarray(spec.amplitude), np.asarray(spec.frequency), np.asarray(spec.phase),
                      np.asarray(spec.offset), duration=simulation.duration, dt=simulation.dt)
 
 
+def payload_link(scenario: Scenario, event) -> int:
+    """Index of the plant link a robot plant's payload ``event`` attaches to (default the last link)."""
+    return -1 if event.link is None else scenario.plant.link_names.index(event.link)
+
+
 def build_schedule(scenario: Scenario, plant) -> ParameterSchedule | None:
-    """The plant's parameter schedule of the payload events, or ``None`` without events."""
+    """The plant's parameter schedule of the payload events, or ``None`` without events.
+
+    The SAM's payload is its hand mass ``m3`` (the last link's mass); a robot plant's payload
+    body is attached to the event's link (:func:`~robotadapt.sim.events.payload_schedule`
+    with ``attach``).
+    """
     if not scenario.events:
         return None
-    return payload_schedule(plant, [(event.time, event.mass) for event in scenario.events])
+    if scenario.plant.robot is None:
+        return payload_schedule(plant, [(event.time, event.mass) for event in scenario.events])
+    return payload_schedule(plant, [(event.time, event.mass, event.com, event.inertia, payload_link(scenario, event))
+                                    for event in scenario.events], attach=True)
 
 
 def build_run_options(scenario: Scenario) -> dict:
@@ -133,7 +159,14 @@ def build_run_options(scenario: Scenario) -> dict:
 
 
 def event_descriptions(scenario: Scenario) -> list[tuple[float, str]]:
-    """``(time, "payload 10 -> 225 kg")`` for each event."""
+    """``(time, "payload 10 -> 225 kg")`` for each event (robot plants: ``"payload 0 -> 3 kg on ee_link"``)."""
+    if scenario.plant.robot is not None:
+        described, mass = [], 0.0
+        for event in scenario.events:
+            link = scenario.plant.link_names[payload_link(scenario, event)]
+            described.append((event.time, f"payload {mass:g} -> {event.mass:g} kg on {link}"))
+            mass = event.mass
+        return described
     described, mass = [], scenario.plant.parameters["m3"]
     for event in scenario.events:
         described.append((event.time, f"payload {mass:g} -> {event.mass:g} kg"))
@@ -142,13 +175,48 @@ def event_descriptions(scenario: Scenario) -> list[tuple[float, str]]:
 
 
 def build_controller_model(scenario: Scenario, spec):
-    """The controller's own model: eq 3.28's simple model, or it plus the gravity column."""
+    """The controller's own model: eq 3.28's simple model, or it plus the gravity column.
+
+    A robot model is its chain; an adaptive one with ``adaptation.adapt`` is the chain's
+    :class:`~robotadapt.model.linear.LinearParameterModel` of the chosen parameters (the
+    others fixed at their nominal values).
+    """
     plant = scenario.plant
+    if spec.robot is not None:
+        return robot_controller_model(spec.chain(), spec.parameter_names)
     params = dict(spec.parameters)
     if spec.model == "sam-simple":
         return sam.simple_parameter_model(params, L2=plant.Z, g=plant.g)
     return augmented_simple_model(params, gravity_nominal=spec.gravity_nominal, R=plant.R, Z=plant.Z,
                                   branch=plant.branch, g=plant.g)
+
+
+def robot_controller_model(chain, names):
+    """``chain`` itself when ``names`` are all its parameters, else the model adapting only ``names``.
+
+    The :class:`~robotadapt.model.linear.LinearParameterModel` maps the chosen parameters
+    ``p`` into the chain's ``pi = S p + pi_0``: ``S`` selects their entries, ``pi_0`` holds the
+    others' nominal values, so at its nominal ``p`` it is the chain.
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> arm = ra.robots.robot("planar_2r")
+    >>> model = robot_controller_model(arm, ("m_link2", "m_tool"))
+    >>> model.parameter_names, [float(v) for v in model.parameters]
+    (('m_link2', 'm_tool'), [1.0, 0.0])
+    """
+    names = tuple(names)
+    if names == tuple(chain.parameter_names):
+        return chain
+    every = list(chain.parameter_names)
+    nominal = np.asarray(chain.parameters, dtype=float)
+    chosen = [every.index(name) for name in names]
+    selection = np.zeros((nominal.size, len(chosen)))
+    selection[chosen, np.arange(len(chosen))] = 1.0
+    offset = nominal.copy()
+    offset[chosen] = 0.0
+    return LinearParameterModel(chain, names, nominal[chosen], selection, offset)
 
 
 def build_controller(scenario: Scenario, spec):
@@ -180,19 +248,37 @@ def _truncated(result, stop_time: float):
                        [getattr(result, name)[:keep] for name in sliced])
 
 
-def payload_change_estimates(result, scenario: Scenario) -> list[float]:
-    """Change of the ``m2 + m3`` estimate across each payload event (kg).
+def payload_weights(scenario: Scenario, spec=None, event=None) -> dict:
+    """The estimates whose change is the payload-change estimate: ``m2 + m3`` on the SAM.
 
-    :func:`robotadapt.sim.parameter_change` with ``analysis.payload_window``: the mean over
-    that many seconds before the event against the mean over the same length at the end of
-    the interval the event starts (the run's end, or the next event).
+    On a robot plant, the adapted mass ``m_<link>`` of the controller model's payload link:
+    the link of the plant's name, else the link at the same index. Empty when that mass is
+    not adapted (no estimate).
+    """
+    if scenario.plant.robot is None or spec is None:
+        return dict(PAYLOAD_WEIGHTS)
+    event = scenario.events[0] if event is None else event
+    plant_link = scenario.plant.link_names[payload_link(scenario, event)]
+    names = link_names(spec.chain())
+    link = plant_link if plant_link in names else names[payload_link(scenario, event)]
+    name = f"m_{link}"
+    return {name: 1.0} if name in spec.parameter_names else {}
+
+
+def payload_change_estimates(result, scenario: Scenario, spec=None) -> list[float]:
+    """Change of the payload-mass estimate across each payload event (kg).
+
+    :func:`robotadapt.sim.parameter_change` of :func:`payload_weights` (``m2 + m3`` on the SAM)
+    with ``analysis.payload_window``: the mean over that many seconds before the event against
+    the mean over the same length at the end of the interval the event starts (the run's end,
+    or the next event).
     """
     window = scenario.analysis.payload_window
     changes = []
     for index, event in enumerate(scenario.events):
         following = scenario.events[index + 1].time if index + 1 < len(scenario.events) else None
         part = result if following is None else _truncated(result, following)
-        changes.append(parameter_change(part, PAYLOAD_WEIGHTS, event.time, average_over=window))
+        changes.append(parameter_change(part, payload_weights(scenario, spec, event), event.time, average_over=window))
     return changes
 
 
@@ -228,7 +314,7 @@ def link_mass_pose_change(result, scenario: Scenario, plant) -> dict:
 
 def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
     """The run's entry of ``metrics.json`` (see ``docs/scenarios.md``)."""
-    entry = {"controller": spec.kind, "model": spec.model}
+    entry = {"controller": spec.kind, "model": spec.model_label}
     workspace = build_run_options(scenario)["workspace"]
     if not result.ok:
         try:
@@ -253,12 +339,13 @@ def run_metrics(scenario: Scenario, spec, plant, result) -> dict:
         estimates = np.asarray(result.estimates)
         entry["initial_parameters"] = dict(zip(result.parameter_names, map(float, estimates[0])))
         entry["final_parameters"] = dict(zip(result.parameter_names, map(float, estimates[-1])))
-        if scenario.events:
-            changes = payload_change_estimates(result, scenario)
+        if scenario.events and (scenario.plant.robot is None or payload_weights(scenario, spec)):
+            changes = payload_change_estimates(result, scenario, spec)
             entry["payload_change_estimate_kg"] = changes[0]
             if len(changes) > 1:
                 entry["payload_change_estimates_kg"] = changes
-            entry["link_mass_pose_change_kg"] = link_mass_pose_change(result, scenario, plant)
+            if scenario.plant.robot is None:
+                entry["link_mass_pose_change_kg"] = link_mass_pose_change(result, scenario, plant)
     return entry
 
 
