@@ -2,8 +2,10 @@
 
 **64-bit JAX.** Numbers are float64 throughout, so robotadapt turns on JAX's 64-bit mode
 (``jax.config.update("jax_enable_x64", True)``, in :mod:`robotadapt._jax`) as soon as any of
-its modules that uses JAX is imported: this is process-wide and applies to your own JAX
-arrays too. Turning it off again afterwards is not supported.
+its modules that uses JAX is imported, and at ``import robotadapt`` itself when JAX is
+already imported: this is process-wide and applies to your own JAX arrays too. Arrays you
+create *before* any of this (``import jax.numpy`` first, arrays next, robotadapt last) stay
+float32; import robotadapt first. Turning the mode off again afterwards is not supported.
 
 The public names below are imported on first use (:pep:`562`): ``import robotadapt`` and
 the command line's ``--help``, ``--version`` and ``list`` do not import JAX; ``ra.rnea``,
@@ -21,10 +23,14 @@ True
 """
 
 import importlib
+import sys
+
+if "jax" in sys.modules:  # JAX is loaded anyway: 64-bit mode now, before the caller makes more arrays
+    from . import _jax  # noqa: F401
 
 __version__ = "0.1.0"
 
-_SUBMODULES = ("cli", "commands", "config", "control", "dynamics", "errors", "identify", "model", "reference",
+_SUBMODULES = ("cli", "commands", "config", "control", "dynamics", "errors", "identify", "model", "native", "reference",
                "report", "robots", "sam", "sim", "study", "sweep")
 """Subpackages and modules reachable as attributes (``ra.sim``, ``ra.dynamics``), imported on first use."""
 

@@ -698,3 +698,74 @@ def scalar_jit(fn: Callable, *, batched: bool = False, copy_limit: float | None 
     compiled = jax.jit(mapped if batched else single)
     one = np.ones((), dtype=float)    # a run-time argument: XLA must not fold the divisions by it
     return lambda *args: compiled(one, *args)
+
+
+class ScalarGraph:
+    """The scalar graph of one function, ordered for a code generator (see :func:`scalar_graph`).
+
+    Attributes
+    ----------
+    inputs : list of object arrays
+        One array per leaf of the flattened example arguments, holding that leaf's input nodes
+        (row-major, the leaf's shape).
+    one : _Node
+        The input node of the run-time ``1.0`` that materialisations divide by: a generator
+        may treat ``x / one`` as ``x`` (exact for every ``x``).
+    order : list of _Node
+        Every node the outputs depend on, operands before their users.
+    users : dict
+        ``id(node) -> number of uses`` within the graph.
+    outputs : list of object arrays
+        One array per leaf of the flattened output, holding nodes or NumPy scalars (values
+        known at trace time).
+    in_tree, out_tree : jax.tree_util.PyTreeDef
+        Structures of the arguments and of the output.
+    """
+
+    def __init__(self, inputs, one, order, users, outputs, in_tree, out_tree):
+        self.inputs = inputs
+        self.one = one
+        self.order = order
+        self.users = users
+        self.outputs = outputs
+        self.in_tree = in_tree
+        self.out_tree = out_tree
+
+
+def scalar_graph(fn: Callable, *example_args) -> ScalarGraph:
+    """The ordered scalar graph :func:`scalarize` builds for ``fn``, for code generators.
+
+    The same trace, interpretation, folding and merging as :func:`scalarize`; nothing is
+    emitted. Every scalar of every argument is an input node (no value is folded in from the
+    examples, whose values are not used).
+
+    Parameters
+    ----------
+    fn : callable
+        A JAX-traceable function of array pytrees; arrays it closes over are constants.
+    *example_args
+        Arguments fixing the structure, shapes and dtypes (``jax.ShapeDtypeStruct`` leaves are fine).
+
+    Returns
+    -------
+    ScalarGraph
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp
+    >>> g = scalar_graph(lambda m, v: m @ v, jnp.zeros((2, 2)), jnp.zeros(2))
+    >>> [node.primitive.name for node in g.order if node.kind == "op"]
+    ['mul', 'mul', 'add', 'mul', 'mul', 'add']
+    >>> [a.shape for a in g.inputs], [a.shape for a in g.outputs]
+    ([(2, 2), (2,)], [(2,)])
+    """
+    closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*example_args)
+    in_tree = jax.tree.structure(example_args)
+    out_tree = jax.tree.structure(out_shape)
+    one = _Node("input", np.dtype(float))
+    graph = _Graph(one)
+    inputs = [_from_list([_Node("input", v.aval.dtype) for _ in range(math.prod(v.aval.shape))], v.aval.shape)
+              for v in closed.jaxpr.invars]
+    outputs = _interpret(graph, closed.jaxpr, closed.consts, inputs)
+    order, users = _order([e for array in outputs for e in array.reshape(-1)])
+    return ScalarGraph(inputs, one, order, users, outputs, in_tree, out_tree)
