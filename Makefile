@@ -14,10 +14,13 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==25.3
-	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps -r requirements.lock
 	$(PY) -m pip install --quiet --no-deps -e .
 	touch $(STAMP)
 
+# The lock lists every package (dependencies of dependencies too), so it is installed with
+# --no-deps: nothing outside it is resolved (yourdfpy asks for trimesh[easy]; robotadapt needs
+# only trimesh itself, and the tests show it).
 # Re-resolve the ranges of pyproject.toml (with every extra) in a scratch environment and write
 # the exact versions to requirements.lock; run the full suite before committing a new lock.
 lock:
