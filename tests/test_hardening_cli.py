@@ -15,7 +15,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import json
-import os
 import re
 import signal
 import subprocess
@@ -28,41 +27,12 @@ import pytest
 from robotadapt import cli, config
 from robotadapt.commands import _exit
 from robotadapt.errors import ConfigError, SimulationError
+from test_cli import TINY  # the small, fast scenario (0.5 s of the RP model, computed torque)
 
 ROOT = Path(__file__).resolve().parents[1]
 ERRORS_DOC = ROOT / "docs" / "errors.md"
 SCENARIOS_DOC = ROOT / "docs" / "scenarios.md"
 
-TINY = """
-[scenario]
-name = "tiny"
-
-[plant]
-model = "sam-simple"
-parameter_set = "table-4.1-true"
-
-[reference]
-kind = "sinusoids"
-amplitude = [0.2, 0.3]
-frequency = [0.5, 0.4]
-offset = [0.0, 1.0]
-
-[simulation]
-duration = 0.5
-dt = 0.005
-
-[[controllers]]
-name = "matched"
-kind = "computed_torque"
-parameter_set = "table-4.1-true"
-[controllers.gains]
-kp = 36.0
-kv = 12.0
-
-[outputs]
-report = false
-"""
-"""The small, fast scenario of ``tests/test_cli.py`` (0.5 s of the RP model, computed torque)."""
 
 
 # ------------------------------------------------------------------------------------------

@@ -202,18 +202,8 @@ def figure_errors(t, error, names, kinds, colour, *, title, events=()):
     title : str
     events : sequence of (float, str)
     """
-    n = len(names)
-    figure, axes = _figure(n, 1, row_height=2.1, width=8.5)
-    for j in range(n):
-        axis = axes[j, 0]
-        axis.plot(t, error[:, j], color=colour, label="error q_d - q")
-        axis.axhline(0.0, color="black", linewidth=0.6)
-        axis.set_ylabel(f"error in {names[j]} ({coordinate_unit(kinds[j])})")
-    _mark_events(axes, events)
-    _finish_grid(axes, _filled(axes.shape, n))
-    _figure_legend(figure, axes[0, 0])
-    figure.suptitle(title)
-    return figure
+    return _coordinate_rows(t, error, [f"error in {name} ({coordinate_unit(kind)})" for name, kind in zip(names, kinds)],
+                            colour, "error q_d - q", title=title, events=events, row_height=2.1, zero_line=True)
 
 
 def figure_torques(t, tau, names, kinds, colour, *, title, events=()):
@@ -228,12 +218,20 @@ def figure_torques(t, tau, names, kinds, colour, *, title, events=()):
     title : str
     events : sequence of (float, str)
     """
-    n = len(names)
-    figure, axes = _figure(n, 1, row_height=1.8, width=8.5)
+    return _coordinate_rows(t, tau, [f"{name} ({FORCE_UNITS[kind]})" for name, kind in zip(names, kinds)],
+                            colour, "commanded force", title=title, events=events, row_height=1.8)
+
+
+def _coordinate_rows(t, values, ylabels, colour, label, *, title, events, row_height, zero_line=False):
+    """One panel per coordinate, stacked: ``values[:, j]`` against ``t`` labelled ``ylabels[j]``."""
+    n = len(ylabels)
+    figure, axes = _figure(n, 1, row_height=row_height, width=8.5)
     for j in range(n):
         axis = axes[j, 0]
-        axis.plot(t, tau[:, j], color=colour, label="commanded force")
-        axis.set_ylabel(f"{names[j]} ({FORCE_UNITS[kinds[j]]})")
+        axis.plot(t, values[:, j], color=colour, label=label)
+        if zero_line:
+            axis.axhline(0.0, color="black", linewidth=0.6)
+        axis.set_ylabel(ylabels[j])
     _mark_events(axes, events)
     _finish_grid(axes, _filled(axes.shape, n))
     _figure_legend(figure, axes[0, 0])
