@@ -18,7 +18,6 @@ thesis figure numbers against the thesis's list of figures (Chapter 4) typed her
 from __future__ import annotations
 
 import base64
-import doctest
 import re
 import struct
 import subprocess
@@ -38,7 +37,7 @@ import robotadapt as ra
 from robotadapt import report
 from robotadapt.errors import ConfigError
 from robotadapt.report import data as report_data
-from robotadapt.report import document, figures, writer
+from robotadapt.report import figures, writer
 from robotadapt.sim.metrics import parameter_change, tracking_metrics
 from robotadapt.study import Claim, RunRecord, ScenarioOutput
 
