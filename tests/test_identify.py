@@ -478,3 +478,27 @@ def test_derive_base_prints_the_thesis_combinations(capsys):
     assert cli.main(["derive", "--builtin", "planar_2r", "--base"]) == 0
     header = capsys.readouterr().out.splitlines()[0]
     assert header.startswith(f"{ra.identify.base_parameters(ra.robot('planar_2r')).count} base parameters of planar_2r")
+
+
+def test_mismatch_needs_the_sam_simple_model_and_an_output(capsys):
+    import robotadapt.cli as cli
+
+    assert cli.main(["identify", "--model", "planar_2r", "--mismatch", "--out", "x"]) == 2
+    assert "--mismatch is the SAM's study: use it with --model sam-simple" in capsys.readouterr().err
+    assert cli.main(["identify", "--model", "sam-simple", "--mismatch"]) == 2
+    assert "--mismatch needs --out DIR" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_mismatch_study_from_the_command_line(tmp_path):
+    """The simple model's residual on x is the plant's gravity force; the gravity column removes it."""
+    import json
+
+    import robotadapt.cli as cli
+
+    assert cli.main(["identify", "--model", "sam-simple", "--mismatch", "--out", str(tmp_path)]) == 0
+    study = json.loads((tmp_path / "mismatch.json").read_text())
+    residual, gravity = np.array(study["residual_x_N"]), np.array(study["plant_gravity_x_N"])
+    assert np.corrcoef(residual, gravity)[0, 1] > 0.99
+    assert study["rms_x_N"]["augmented"] < 0.05 * study["rms_x_N"]["simple"]
+    assert (tmp_path / "mismatch.png").stat().st_size > 0 and "![residual" in (tmp_path / "mismatch.md").read_text()

@@ -100,7 +100,37 @@ def register(subparsers) -> None:
     parser.add_argument("--cutoff", type=float, default=None, metavar="HZ",
                         help="low-pass cut-off (default: 5 x the motion bandwidth)")
     parser.add_argument("--ols", action="store_true", help="ordinary instead of weighted least squares")
+    parser.add_argument("--mismatch", action="store_true",
+                        help="with --model sam-simple: the thesis's mismatch study (the simple model and its "
+                             "gravity-column form identified from the complex plant's data: --data, default "
+                             "open-loop data of the plant) -> mismatch.md, mismatch.png, mismatch.json in --out")
     parser.set_defaults(handler=run)
+
+
+def _mismatch(args) -> int:
+    """``--mismatch``: what no parameter of the simple model can absorb, written into ``args.out``."""
+    from ..identify import sam_mismatch
+
+    if args.model != "sam-simple":
+        raise ConfigError(f"--mismatch is the SAM's study: use it with --model sam-simple, not {args.model!r}")
+    if args.out is None:
+        raise ConfigError("--mismatch needs --out DIR for its table and figure")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} exists and is not a directory")
+    study = sam_mismatch(args.data)
+    source = "open-loop data of the complex plant" if args.data is None else f"the log {args.data}"
+    write_text_atomic(out / "mismatch.md", f"# The SAM's model mismatch, identified from {source}\n\n"
+                      + study.to_markdown() + "\n![residual force on x](mismatch.png)\n")
+    document = {"source": source, "tables": study.tables, "rms_x_N": study.rms_x,
+                "x_bins_m": study.x_bins.tolist(), "residual_x_N": study.residual_x.tolist(),
+                "residual_x_augmented_N": study.residual_x_augmented.tolist(),
+                "plant_gravity_x_N": study.plant_gravity_x.tolist()}
+    write_text_atomic(out / "mismatch.json", json.dumps(document, indent=2) + "\n")
+    study.plot(out / "mismatch.png")
+    print(study.to_markdown(), end="")
+    print(f"wrote mismatch.md, mismatch.json, mismatch.png in {out}")
+    return 0
 
 
 def _nominal_snippet(result, log, model_name) -> str | None:
@@ -204,6 +234,8 @@ def run(args) -> int:
     if args.base:
         print_base(args.model, args.latex)
         return 0
+    if args.mismatch:
+        return _mismatch(args)
     missing = [option for option, value in (("--data", args.data), ("--out", args.out)) if value is None]
     if missing:
         raise ConfigError(f"identify needs {' and '.join(missing)} (or --base to print the base parameters only)")
