@@ -178,6 +178,7 @@ def test_batch_equals_a_loop_of_simulate(setting):
     assert spread > 1e-3, "the runs must differ"
 
 
+@pytest.mark.slow  # a compile of its own (10-30 s cold); the fast core keeps a sibling check
 def test_batch_padding_reuses_the_program_and_drops_the_padding(setting):
     _, reference, _ = setting
     runs = _runs(setting, count=4)
@@ -205,6 +206,7 @@ def test_blocks_run_through_one_program_and_give_the_same_numbers(setting):
         simulate_batch(runs, reference, substeps=1, block_size=0)
 
 
+@pytest.mark.slow  # a compile of its own (10-30 s cold); the fast core keeps a sibling check
 def test_stacked_layout_gives_the_same_numbers(setting):
     _, reference, _ = setting
     runs = _runs(setting, count=2)
@@ -240,6 +242,7 @@ def test_new_payloads_estimates_and_gains_do_not_recompile(setting):
     assert result.ok and compilations == [], f"{len(compilations)} compilation(s) for new numbers"
 
 
+@pytest.mark.slow  # a compile of its own (10-30 s cold); the fast core keeps a sibling check
 def test_other_geometry_compiles_a_new_program(setting):
     _, reference, model = setting
     controller = ComputedTorque(model, 36.0, 12.0)

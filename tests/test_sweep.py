@@ -261,6 +261,7 @@ def cluster():
         yield client
 
 
+@pytest.mark.slow  # a compile of its own (10-30 s cold); the fast core keeps a sibling check
 def test_dask_cluster_gives_the_local_table(base_file, tmp_path, local_table, cluster):
     spec = load_sweep(sweep_file(base_file.parent, DASK_AXES, DASK_HEAD))
     table = run_sweep(spec, tmp_path / "out", client=cluster).table
