@@ -34,12 +34,14 @@ lock:
 run: $(STAMP)
 	$(PY) -m robotadapt.cli run thesis --out out/thesis
 
-# The fast core (what CI runs); slow cases are marked `slow`.
+# The fast core (what CI runs); slow cases are marked `slow`. One worker per core (pytest-xdist),
+# a test file per worker: the suite is dominated by single-threaded XLA compiles (cold cache:
+# 413 s on 2 workers against 717 s in one process, on the 2-core machine).
 test: $(STAMP)
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n auto --dist loadfile
 
 test-all: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.run

@@ -56,6 +56,21 @@ def rng():
     return np.random.default_rng(12345)
 
 
+def pytest_sessionfinish(session):
+    """Under pytest-xdist, a worker hands its disagreements to the controller, which prints the table."""
+    workeroutput = getattr(session.config, "workeroutput", None)
+    if workeroutput is not None:
+        workeroutput["oracle_disagreements"] = {name: list(pair) for name, pair in oracles.DISAGREEMENTS.items()}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """xdist's controller: fold a finished worker's disagreements into this process's table."""
+    for name, (error_abs, error_rel) in getattr(node, "workeroutput", {}).get("oracle_disagreements", {}).items():
+        old_abs, old_rel = oracles.DISAGREEMENTS.get(name, (0.0, 0.0))
+        oracles.DISAGREEMENTS[name] = (max(old_abs, error_abs), max(old_rel, error_rel))
+
+
 def pytest_terminal_summary(terminalreporter):
     """Print the largest disagreement measured against every oracle in this session."""
     if not oracles.DISAGREEMENTS:
