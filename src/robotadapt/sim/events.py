@@ -98,15 +98,21 @@ def with_link_mass(model, link: int, mass):
         For a negative, NaN or infinite ``mass``, or a link the chain does not have.
     """
     if not isinstance(mass, jax.core.Tracer):
-        try:
-            value = np.asarray(mass, dtype=float)
-        except (TypeError, ValueError):
-            raise ModelError(f"the payload mass must be a number (kg), got {mass!r}") from None
-        if value.shape != () or not value >= 0 or not np.isfinite(value):
-            raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
+        _checked_mass(mass)
     chain, path, index = _link_of(model, link)
     loaded = eqx.tree_at(lambda c: c.links[index].mass, chain, jnp.asarray(mass, dtype=float))
     return _with_chain(model, path, loaded).parameters
+
+
+def _checked_mass(mass) -> float:
+    """``mass`` (kg) as a float, or a :class:`ModelError` unless it is a finite number >= 0."""
+    try:
+        value = np.asarray(mass, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"the payload mass must be a number (kg), got {mass!r}") from None
+    if value.shape != () or not value >= 0 or not np.isfinite(value):
+        raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
+    return float(value)
 
 
 def _link_of(model, link: int):
@@ -158,9 +164,7 @@ def with_payload(model, link: int, mass, com=(0.0, 0.0, 0.0), inertia=None):
     >>> [round(float(v), 12) for v in loaded[20:22]]   # the tool link: m, m cx
     [3.0, 0.3]
     """
-    value = np.asarray(mass, dtype=float)
-    if value.shape != () or not value >= 0 or not np.isfinite(value):
-        raise ModelError(f"the payload mass must be a finite number >= 0 kg, got {value.tolist()!r}")
+    value = _checked_mass(mass)
     chain, path, index = _link_of(model, link)
     body = chain.links[index]
     inertia = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
