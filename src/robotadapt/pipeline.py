@@ -88,7 +88,7 @@ def run_to_directory(config: Scenario | Suite, out_dir, *, progress: Progress | 
     documents = {}
     for scenario in scenarios:
         output = run_scenario(scenario, progress=progress, step=step, total=total, log=log)
-        step += max(len(scenario.controllers), 1)
+        step += scenario_run_count(scenario)
         summary.outputs.append(output)
         home = out_dir / scenario.name if suite else out_dir
         resolved = home / "scenario.toml"

@@ -337,6 +337,26 @@ def load_hook(entry: Entry, key: str):
     target = entry.meta.get(key)
     return None if target is None else Entry(f"{entry.name} {key}", target).load()
 
+# --- study kinds: scenario kinds that run something other than controllers on one plant ---
+STUDY_KINDS = Registry("study kind")
+"""What ``[scenario] kind`` may name besides ``"simulation"`` (one set of controllers on one plant).
+
+Each target (in a module that imports no JAX: reading a scenario file must not need it) has
+``table`` (the scenario file's table of its options, e.g. ``"comparison"``), ``fields`` (a
+record of :func:`robotadapt.config._fields.declared` fields: validated, documented and in the
+JSON Schema like every other table), ``tables`` (which of ``"controllers"``, ``"events"``,
+``"noise"`` it accepts) and ``runner`` (``"package.module:function"``, imported when it runs:
+``run(scenario, reference, *, progress, step, total, log) -> ScenarioOutput``), and optionally
+``custom`` and ``read_custom(reader, values, plant)`` (the fields it reads itself, and their values), ``run_count(scenario)``
+(progress steps, default 1) and ``memory_bytes(scenario)``. The runner hands the report its
+results as :class:`robotadapt.study.sections.StudySection` records in
+``extras["sections"]`` and a ``metrics.json`` summary in ``extras["summary"]``
+(``docs/architecture.md``, study kinds).
+"""
+
+STUDY_KINDS.add("model-comparison", "robotadapt.config.schema:MODEL_COMPARISON",
+                "a simpler model's M, V, G against the plant's along the reference (thesis Figure 2.4)")
+
 # --- simulation backends ------------------------------------------------------------------
 BACKENDS = Registry("simulation backend")
 """Where :func:`robotadapt.sim.simulate` runs its loop: each target has the signature of

@@ -2,8 +2,10 @@
 
 A scenario file (see ``docs/scenarios.md``) has the tables ``[scenario]``, ``[plant]``,
 ``[reference]``, ``[simulation]``, ``[noise]``, ``[[events]]``, ``[[controllers]]``,
-``[outputs]``, ``[analysis]`` (and ``[comparison]`` for a model comparison); a suite file
-has only ``[suite]``. :func:`parse_scenario` turns the parsed data into a :class:`Scenario`;
+``[outputs]``, ``[analysis]``; a scenario of a study kind (``kind = "model-comparison"`` or
+another :data:`robotadapt.registry.STUDY_KINDS` entry) has its kind's table instead of the
+controllers (``[comparison]`` for the model comparison); a suite file has only ``[suite]``.
+:func:`parse_scenario` turns the parsed data into a :class:`Scenario`;
 every record has ``to_dict()``, whose output parses back to an equal record (that is what
 ``robotadapt show`` prints and what the runner stores).
 
@@ -39,7 +41,8 @@ GRAVITY_MODES = ("as-derived", "balanced")
 """Plant gravity: ``as-derived`` (the arm's own gravity) or ``balanced`` (counterweighted, ``G = 0``)."""
 CONTROLLER_GRAVITY_MODES = ("as-plant",) + GRAVITY_MODES
 EVENT_KINDS = ("payload",)
-SCENARIO_KINDS = ("simulation", "model-comparison")
+SIMULATION_KIND = "simulation"
+"""``scenario.kind`` of a scenario that runs its ``[[controllers]]`` on one plant (the others are study kinds)."""
 TIMESERIES_FORMATS = ("csv", "netcdf")
 INTEGRATORS = ("rk4",)
 ACCELERATION_SENSORS = ("ideal", "filtered")
@@ -61,6 +64,7 @@ _REGISTRY_NAMES = {
     "PLANT_MODELS": lambda: registry.PLANT_MODELS.names(),
     "CONTROLLER_MODELS": lambda: registry.CONTROLLER_MODELS.names(),
     "REFERENCE_KINDS": lambda: registry.REFERENCE_KINDS.names(),
+    "SCENARIO_KINDS": lambda: (SIMULATION_KIND, *registry.STUDY_KINDS.names()),
     "PARAMETER_SETS": lambda: MappingProxyType({name: registry.PARAMETER_SETS.load(name)
                                                 for name in registry.PARAMETER_SETS.names()}),
 }
@@ -129,17 +133,19 @@ def scenario_memory_bytes(scenario) -> int:
 
     The runner keeps every run of a scenario for the report, so the runs add up: ``samples x
     (reference floats t, q, qd, qdd + the sum of every run's recorded floats) x 8 bytes``
-    (:func:`robotadapt.limits.estimate_run_memory`), plus a model comparison's ``points`` evaluations of ``M``,
-    ``V``, ``G`` of both models. It is a lower bound of the peak: the integrator's working
-    memory and the files' text come on top.
+    (:func:`robotadapt.limits.estimate_run_memory`), plus what a study kind's ``memory_bytes``
+    estimates (the model comparison: ``points`` evaluations of ``M``, ``V``, ``G`` of both
+    models). It is a lower bound of the peak: the integrator's working memory and the files'
+    text come on top.
     """
     limits = _limits()
     n = scenario.plant.n_dof
     samples = _sample_count(scenario.simulation)
     total = samples * (1 + 3 * n) * limits.BYTES_PER_FLOAT
     total += sum(limits.estimate_run_memory(samples, n, len(c.parameter_names)) for c in scenario.controllers)
-    if scenario.comparison is not None:
-        total += 2 * scenario.comparison.points * (n * n + 2 * n + 1) * limits.BYTES_PER_FLOAT
+    if scenario.kind != SIMULATION_KIND:
+        estimate = getattr(registry.STUDY_KINDS.load(scenario.kind), "memory_bytes", None)
+        total += estimate(scenario) if estimate is not None else 0
     return total
 
 
@@ -153,7 +159,7 @@ def _check_memory(scenario, source: str) -> None:
     raise ConfigError(
         f"{source}: simulation.duration: this scenario would record about {needed / 1e9:.3g} GB of time series ({samples} samples "
         f"of {runs} run(s), float64) before anything is written, more than the limit of {limit / 1e9:g} GB; "
-        f"shorten simulation.duration or lengthen simulation.dt (or lower comparison.points), or raise the limit "
+        f"shorten simulation.duration or lengthen simulation.dt (or lower the study's number of points), or raise the limit "
         f"with the environment variable {limits.MEMORY_ENV}={math.ceil(needed / 1e9)}")
 
 
@@ -1011,28 +1017,68 @@ class ComparisonSpec:
         return {"model": self.model, **_parameters_dict(self.parameter_set, self.parameters), "points": self.points}
 
 
-def _comparison(reader: Reader, plant: PlantSpec) -> ComparisonSpec:
-    model = read_field(reader, "model", declaration(ComparisonSpec, "model"), default_of(ComparisonSpec, "model"))
-    plant_model = registry.PLANT_MODELS.load(plant.model)
-    parameter_set, parameters = registry.CONTROLLER_MODELS.load(model).read_parameters(
-        reader, plant_model.default_parameter_set)
-    spec = ComparisonSpec(model=model, parameter_set=parameter_set, parameters=parameters,
-                          **read_fields(ComparisonSpec, reader, only=("points",)))
+@dataclass(frozen=True)
+class ModelComparisonKind:
+    """The ``model-comparison`` study kind (its :data:`robotadapt.registry.STUDY_KINDS` entry's target)."""
+
+    table: str = "comparison"
+    fields: type = ComparisonSpec
+    tables: frozenset = frozenset()
+    runner: str = "robotadapt.study.run:model_comparison"
+    custom: tuple = ("model", "parameter_set", "parameters")
+
+    def read_custom(self, reader: Reader, values: dict, plant: PlantSpec) -> dict:
+        """``model`` and its parameters (the compared model's own parameter keys, like a controller's)."""
+        if plant.robot is not None:
+            raise reader.error("model", "a registered plant model in [plant] (the model comparison compares a "
+                                        "registered plant model with a simpler model; use kind = \"simulation\" "
+                                        "for a robot plant)", plant.model)
+        model = read_field(reader, "model", declaration(ComparisonSpec, "model"), default_of(ComparisonSpec, "model"))
+        plant_model = registry.PLANT_MODELS.load(plant.model)
+        parameter_set, parameters = registry.CONTROLLER_MODELS.load(model).read_parameters(
+            reader, plant_model.default_parameter_set)
+        return {"model": model, "parameter_set": parameter_set, "parameters": parameters}
+
+    def memory_bytes(self, scenario) -> int:
+        n = scenario.plant.n_dof
+        return 2 * scenario.study.points * (n * n + 2 * n + 1) * _limits().BYTES_PER_FLOAT
+
+
+MODEL_COMPARISON = ModelComparisonKind()
+
+
+def study_kind(kind: str):
+    """The :data:`robotadapt.registry.STUDY_KINDS` target of ``kind`` (a :class:`ConfigError` names the known ones)."""
+    return registry.STUDY_KINDS.load(kind)
+
+
+def _study(reader: Reader, kind, plant: PlantSpec):
+    """The options record of a study kind, read from its table (declared fields, then its custom ones)."""
+    values = read_fields(kind.fields, reader, skip=getattr(kind, "custom", ()))
+    if hasattr(kind, "read_custom"):
+        values.update(kind.read_custom(reader, values, plant))
     reader.finish()
-    return spec
+    return kind.fields(**values)
+
+
+def _study_dict(record) -> dict:
+    return record.to_dict() if hasattr(record, "to_dict") else fields_to_dict(record)
 
 
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario: one plant, one reference, several controllers compared on them.
 
-    ``noise`` is ``None`` without a ``[noise]`` table, ``comparison`` only for ``kind =
-    "model-comparison"``; ``source`` is the file or built-in name it was read from.
+    ``noise`` is ``None`` without a ``[noise]`` table; ``study`` is the options record of a
+    study kind (``kind`` other than ``"simulation"``, :data:`robotadapt.registry.STUDY_KINDS`)
+    and ``None`` otherwise; ``source`` is the file or built-in name it was read from.
     """
 
     name: str = declared(kind="name", doc="a name")
     description: str = declared(kind="string", doc="what the scenario is", absent="")
-    kind: str = declared(kind="string", doc="what is run", choices=SCENARIO_KINDS, absent="simulation")
+    kind: str = declared(kind="string", doc="what is run: \"simulation\" (the controllers on the plant) or a study "
+                                             "kind (its own table)",
+                         choices=lambda: (SIMULATION_KIND, *registry.STUDY_KINDS.names()), absent=SIMULATION_KIND)
     thesis_case: int | None = declared(kind="custom", doc="the thesis case it reproduces (selects the claims "
                                                           "checked)", absent=None, type_text="1, 2 or 3",
                                        schema={"enum": list(CASE_NUMBERS)})
@@ -1044,7 +1090,7 @@ class Scenario:
     controllers: tuple = declared(kind="table", doc="[[controllers]]", schema={})
     outputs: OutputSpec = declared(kind="table", doc="[outputs]", schema={})
     analysis: AnalysisSpec = declared(kind="table", doc="[analysis]", schema={})
-    comparison: ComparisonSpec | None = declared(kind="table", doc="[comparison]", schema={})
+    study: object | None = declared(kind="table", doc="the study kind's table", schema={})
     source: str = field(default="", compare=False)
 
     def to_dict(self) -> dict:
@@ -1058,8 +1104,8 @@ class Scenario:
             data["events"] = [event.to_dict() for event in self.events]
         if self.controllers:
             data["controllers"] = [controller.to_dict() for controller in self.controllers]
-        if self.comparison is not None:
-            data["comparison"] = self.comparison.to_dict()
+        if self.study is not None:
+            data[study_kind(self.kind).table] = _study_dict(self.study)
         data["outputs"] = self.outputs.to_dict()
         data["analysis"] = self.analysis.to_dict()
         return data
@@ -1106,30 +1152,30 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
     controller_readers = root.tables("controllers")
     outputs = _outputs(root.table("outputs"))
     analysis = _analysis(root.table("analysis"))
-    comparison_reader = root.table("comparison")
-    if kind == "simulation":
+    if kind == SIMULATION_KIND:
         if not controller_readers:
             raise root.error("controllers", "at least one [[controllers]] table for a simulation scenario")
-        if comparison_reader is not None:
-            raise root.error("comparison", 'no [comparison] table unless scenario.kind = "model-comparison"')
-        controllers = tuple(_controller(reader, plant) for reader in controller_readers)
-        names = [controller.name for controller in controllers]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
-        if duplicates:
-            raise root.error("controllers", f"unique run names, but {duplicates} appear more than once", names)
-        comparison = None
+        for name in registry.STUDY_KINDS.names():
+            table = study_kind(name).table
+            if root.table(table) is not None:
+                raise root.error(table, f'no [{table}] table unless scenario.kind = "{name}"')
+        study = None
     else:
-        for key, present in (("controllers", bool(controller_readers)), ("events", bool(events)),
-                             ("noise", noise is not None)):
-            if present:
-                raise root.error(key, f'no {key} in a "model-comparison" scenario (it runs no controller)')
-        if plant.robot is not None:
-            raise root.error("scenario.kind", '"simulation" for a robot plant (the model comparison compares '
-                                              'a registered plant model with a simpler model)', kind)
-        if comparison_reader is None:
-            raise root.error("comparison", 'a [comparison] table (model, parameter_set) for "model-comparison"')
-        comparison = _comparison(comparison_reader, plant)
-        controllers = ()
+        handler = study_kind(kind)
+        present = {"controllers": bool(controller_readers), "events": bool(events), "noise": noise is not None}
+        for key in sorted(key for key, there in present.items() if there and key not in handler.tables):
+            raise root.error(key, f'no {key} in a "{kind}" scenario (it accepts '
+                                  f'{", ".join(sorted(handler.tables)) or "none of controllers, events, noise"})')
+        study_reader = root.table(handler.table)
+        if study_reader is None:
+            raise root.error(handler.table, f'a [{handler.table}] table for kind = "{kind}" '
+                                            f'(keys: docs/scenarios.md, field reference)')
+        study = _study(study_reader, handler, plant)
+    controllers = tuple(_controller(reader, plant) for reader in controller_readers)
+    names = [controller.name for controller in controllers]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise root.error("controllers", f"unique run names, but {duplicates} appear more than once", names)
     if analysis.best_fit and plant.robot is not None:
         raise root.error("analysis.best_fit", "false for a robot plant (the best fit is of a registered plant "
                                               "model's lumped parameters)", True)
@@ -1138,7 +1184,7 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
     root.finish()
     scenario = Scenario(**values, thesis_case=thesis_case, plant=plant, reference=reference, simulation=simulation,
                         noise=noise, events=events, controllers=controllers, outputs=outputs, analysis=analysis,
-                        comparison=comparison, source=source)
+                        study=study, source=source)
     _check_memory(scenario, source)
     return scenario
 
@@ -1206,7 +1252,7 @@ def json_schema() -> dict:
         "events": {"type": "array", "items": record_schema(EventSpec)},
         "controllers": {"type": "array", "items": controller},
         "outputs": record_schema(OutputSpec), "analysis": record_schema(AnalysisSpec),
-        "comparison": record_schema(ComparisonSpec),
+        **{study_kind(kind).table: record_schema(study_kind(kind).fields) for kind in registry.STUDY_KINDS.names()},
         "overrides": {"description": '"key.path" = value, applied after base inheritance', "type": "object"},
         "suite": {"type": "object", "properties": record_schema(Suite)["properties"], "additionalProperties": False,
                   "required": ["name", "scenarios"]},
@@ -1231,6 +1277,9 @@ def field_reference() -> str:
     for record, title in ((SimulationSpec, "[simulation]"), (NoiseSpec, "[noise]"), (EventSpec, "[[events]]"),
                           (ControllerSpec, "[[controllers]]"), (GainSpec, "[controllers.gains]"),
                           (AdaptationSpec, "[controllers.adaptation]"), (OutputSpec, "[outputs]"),
-                          (AnalysisSpec, "[analysis]"), (ComparisonSpec, "[comparison]"), (Suite, "[suite]")):
+                          (AnalysisSpec, "[analysis]")):
         parts.append(field_table(record, title))
+    parts += [field_table(study_kind(kind).fields, f'[{study_kind(kind).table}] of kind = "{kind}"')
+              for kind in registry.STUDY_KINDS.names()]
+    parts.append(field_table(Suite, "[suite]"))
     return "\n".join(parts)

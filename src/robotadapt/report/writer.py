@@ -25,6 +25,7 @@ from .data import (
     sample_indices,
 )
 from .document import Cell, FigureBlock, Heading, Links, Paragraph, Preformatted, Table, render_html, render_markdown
+from .sections import section_blocks
 
 TITLE = "robotadapt report"
 VERDICTS = ("reproduced", "partly reproduced", "not reproduced")
@@ -525,7 +526,7 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
 
 def _extras_block(output):
     shown = {key: value for key, value in output.extras.items()
-             if key not in ("model_comparison", "thesis_case", "parameter_units", "figure_map")}
+             if key not in ("model_comparison", "thesis_case", "parameter_units", "figure_map", "sections", "summary")}
     if not shown:
         return []
     return [Preformatted(f"Further results of scenario {output.name} (extras)",
@@ -625,6 +626,7 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
             scenario_figures = _scenario_figures(output, colours, figures)
             if scenario_figures:
                 blocks += [Heading(3, "Figures")] + scenario_figures
+            blocks += section_blocks(output, figures)
             blocks += _extras_block(output)
 
     for path in (markdown_path, html_path):

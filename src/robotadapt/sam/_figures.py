@@ -177,4 +177,4 @@ def comparison_model(scenario):
     ('revolute', 'prismatic')
     """
     plant = scenario.plant
-    return simple_chain(dict(scenario.comparison.parameters), L2=plant.Z, g=plant.effective_g)
+    return simple_chain(dict(scenario.study.parameters), L2=plant.Z, g=plant.effective_g)

@@ -50,8 +50,9 @@ def scenario_metrics(output: ScenarioOutput) -> dict:
     """The ``metrics.json`` document of one scenario.
 
     ``{"scenario": name, "status": "completed" | "failed", "runs": {run: entry}, "claims": [...]}``
-    plus ``"model_comparison"`` (summary of Figure 2.4's terms) for a model comparison; case 1's
-    runs carry their ``"best_fit"``.
+    plus ``"model_comparison"`` (summary of Figure 2.4's terms) for a model comparison and
+    ``"summary"`` (``extras["summary"]``) for another study kind; case 1's runs carry their
+    ``"best_fit"``.
     """
     runs = {name: run.metrics for name, run in output.runs.items()}
     failed = [name for name, entry in runs.items() if entry["status"] != "completed"]
@@ -61,6 +62,8 @@ def scenario_metrics(output: ScenarioOutput) -> dict:
         document["failed_runs"] = failed
     if "comparison_summary" in output.extras:
         document["model_comparison"] = output.extras["comparison_summary"]
+    if "summary" in output.extras:
+        document["summary"] = output.extras["summary"]
     return _json_ready(document)
 
 

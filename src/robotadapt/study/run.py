@@ -4,8 +4,9 @@
 each controller, computes each run's ``metrics.json`` entry (:mod:`robotadapt.study.metrics`,
 with the least-squares best fit where ``analysis.best_fit`` asks for it and the comparison
 with the scenario's computed-torque run), checks the claims of the published study the plant
-belongs to, and returns a :class:`~robotadapt.study.records.ScenarioOutput`. A
-``model-comparison`` scenario evaluates its two models along the reference instead.
+belongs to, and returns a :class:`~robotadapt.study.records.ScenarioOutput`. A scenario of a
+study kind (:data:`robotadapt.registry.STUDY_KINDS`) runs its kind's runner instead; the
+``model-comparison`` kind's (:func:`model_comparison`) evaluates two models along the reference.
 
 Which claims are checked and which figure map labels the report are registry entries chosen
 by the plant's model (:data:`robotadapt.registry.CLAIMS`, :data:`~robotadapt.registry.FIGURE_MAPS`):
@@ -15,6 +16,7 @@ this module names no particular device. Writing files is :mod:`robotadapt.study.
 
 from __future__ import annotations
 
+import importlib
 import time
 from collections.abc import Callable
 
@@ -22,6 +24,7 @@ import numpy as np
 
 from ..config import Scenario, Suite
 from ..errors import ConfigError
+from ..config.schema import SIMULATION_KIND, study_kind
 from ..registry import CLAIMS, COMPARISON_MODELS, FIGURE_MAPS
 from ..sim import simulate
 from ..sim.events import ParameterSchedule
@@ -43,10 +46,17 @@ BASELINE_KIND = "computed_torque"
 """The control law of the baseline run that other runs' errors are compared with (``computed_torque_baseline``)."""
 
 
+def _steps(scenario: Scenario) -> int:
+    if scenario.kind == SIMULATION_KIND:
+        return len(scenario.controllers)
+    count = getattr(study_kind(scenario.kind), "run_count", None)
+    return 1 if count is None else int(count(scenario))
+
+
 def scenario_run_count(config: Scenario | Suite) -> int:
-    """Number of progress steps of a scenario or suite (one per run, one per comparison)."""
+    """Number of progress steps of a scenario or suite (one per run; a study kind's ``run_count``, else 1)."""
     scenarios = config.scenarios if isinstance(config, Suite) else (config,)
-    return sum(max(len(s.controllers), 1) for s in scenarios)
+    return sum(_steps(s) for s in scenarios)
 
 
 def _serving(registry, plant_model: str):
@@ -72,8 +82,17 @@ def _extras(scenario: Scenario) -> dict:
     return extras
 
 
-def _model_comparison(scenario: Scenario, reference) -> ScenarioOutput:
-    spec = scenario.comparison
+def model_comparison(scenario: Scenario, reference, *, progress: Progress | None = None, step: int = 0,
+                     total: int | None = None, log: Callable[[str], None] | None = None) -> ScenarioOutput:
+    """The ``model-comparison`` study: the ``[comparison]`` model's ``M, V, G`` against the plant's along the reference.
+
+    ``extras["model_comparison"]`` holds the series
+    (:func:`~robotadapt.study.comparison.model_comparison_series`, thesis Figure 2.4) and
+    ``extras["comparison_summary"]`` the largest magnitudes and differences of each term.
+    """
+    if progress:
+        progress(step, total or 1, f"{scenario.name}: model comparison")
+    spec = scenario.study
     if spec.model not in COMPARISON_MODELS:
         raise ConfigError(f"scenario {scenario.name!r}: no comparison model {spec.model!r}; "
                           f"known: {', '.join(COMPARISON_MODELS)}")
@@ -93,8 +112,16 @@ def _model_comparison(scenario: Scenario, reference) -> ScenarioOutput:
                               "max_abs_complex": float(np.max(np.abs(flat_b[:, column]))),
                               "max_abs_difference": float(np.max(np.abs(flat_a[:, column] - flat_b[:, column])))}
     extras = {"model_comparison": series, "comparison_summary": summary, **_extras(scenario), "thesis_case": None}
+    if progress:
+        progress(step + 1, total or 1, f"{scenario.name}: done")
     return ScenarioOutput(name=scenario.name, description=scenario.description, config=scenario.to_dict(),
                           reference=reference, runs={}, events=[], claims=[], extras=extras)
+
+
+def _study_runner(kind: str):
+    """The runner function of a study kind (its ``runner`` target, imported now)."""
+    module, _, attribute = study_kind(kind).runner.partition(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 def _add_baselines(scenario: Scenario, runs: dict) -> None:
@@ -128,19 +155,16 @@ def run_scenario(scenario: Scenario, *, progress: Progress | None = None, step: 
     -------
     ScenarioOutput
         ``runs`` keyed by controller name, with ``metrics`` (the run's ``metrics.json``
-        entry); ``extras["best_fit"]`` (``analysis.best_fit``), ``extras["model_comparison"]``
-        (a model-comparison scenario), ``extras["thesis_case"]`` and, where the plant's study
-        has one, ``extras["figure_map"]`` (a :data:`~robotadapt.registry.FIGURE_MAPS` name).
+        entry); ``extras["best_fit"]`` (``analysis.best_fit``), ``extras["thesis_case"]`` and,
+        where the plant's study has one, ``extras["figure_map"]`` (a
+        :data:`~robotadapt.registry.FIGURE_MAPS` name). A study kind's runner fills what it
+        documents (``extras["sections"]``, ``extras["summary"]``; the model comparison's
+        ``extras["model_comparison"]``).
     """
     total = scenario_run_count(scenario) if total is None else total
     reference = build_reference(scenario)
-    if scenario.kind == "model-comparison":
-        if progress:
-            progress(step, total, f"{scenario.name}: model comparison")
-        output = _model_comparison(scenario, reference)
-        if progress:
-            progress(step + 1, total, f"{scenario.name}: done")
-        return output
+    if scenario.kind != SIMULATION_KIND:
+        return _study_runner(scenario.kind)(scenario, reference, progress=progress, step=step, total=total, log=log)
     plant = build_plant(scenario)
     schedule = build_schedule(scenario, plant)
     options = build_run_options(scenario)
