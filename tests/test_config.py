@@ -76,10 +76,10 @@ def _minimal():
 def test_builtin_names_cover_the_thesis():
     names = set(config.builtin_names())
     cases = {f"thesis-case{i}{suffix}" for i in (1, 2, 3) for suffix in ("", "-balanced")}
-    assert cases | {"thesis", "model-comparison"} <= names
+    assert cases | {"thesis", "model-comparison", "thesis-mismatch"} <= names
     suite = config.load("thesis")
     assert isinstance(suite, config.Suite)
-    assert {s.name for s in suite.scenarios} == cases | {"model-comparison"}
+    assert {s.name for s in suite.scenarios} == cases | {"model-comparison", "thesis-mismatch"}
 
 
 @pytest.mark.parametrize("name", SCENARIOS)

@@ -70,6 +70,14 @@ def test_sam_simple_parameter_model_has_the_two_sums_of_eq_2_9():
     assert np.allclose(base.values([1.0, 2.0, 3.0, 4.0]), [3.0, 7.0])
 
 
+def test_sam_augmented_model_adds_theta_g_to_the_two_sums():
+    # The gravity column f_A(x) depends on the position only; the RP model's x-row force
+    # (m2+m3)(xdd - x thetad^2) never does at rest, so theta_g is a third, independent combination.
+    base = identify.base_parameters(ra.sam.augmented_simple_model(ra.sam.TABLE_4_2_ESTIMATED))
+    assert base.count == 3
+    assert base.names == [*sam_mismatch.SIMPLE_BASE, "theta_g"]
+
+
 def test_sam_chains_in_the_thesis_symbols():
     simple = ra.sam.simple_chain(ra.sam.TABLE_4_1_TRUE)
     base = identify.base_parameters(simple)
@@ -180,6 +188,20 @@ def test_puma560_count_equals_the_exact_rank_of_the_symbolic_regressor():
     import robotadapt.robots as robots
 
     chain = robots.robot("puma560")
+    assert identify.base_parameters(chain).count == _symbolic_regressor_rank(chain, 10) == 36
+
+
+@pytest.mark.slow
+def test_benchmark_six_link_chain_count_equals_the_exact_rank_of_the_symbolic_regressor():
+    """The 6-DOF chain of ``benchmarks/run.py`` (Puma-like DH rows, random bodies): 36 of 60, as Puma 560."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
+    spec = importlib.util.spec_from_file_location("benchmarks_run_for_tests", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    chain = module._six_link_chain()
     assert identify.base_parameters(chain).count == _symbolic_regressor_rank(chain, 10) == 36
 
 
@@ -314,7 +336,9 @@ def test_cli_writes_parameters_validation_and_snippet(tmp_path):
     P = ra.sam.simple_parameters(ra.sam.TABLE_4_1_TRUE)
     assert values["Izz1+Iyy2+m1*Lc1^2"] == pytest.approx(P[0] + P[1], rel=1e-4)
     assert values["m2+m3"] == pytest.approx(P[2] + P[3], rel=1e-4)
-    assert "Held-out samples" in (tmp_path / "out" / "validation.md").read_text()
+    validation = (tmp_path / "out" / "validation.md").read_text()
+    assert "Held-out samples" in validation
+    assert "| theta1 (q1) |" in validation and "| x (q2) |" in validation   # the SAM's log names
     assert (tmp_path / "out" / "validation.png").stat().st_size > 1000
     import tomllib
 

@@ -386,6 +386,8 @@ def test_every_builtin_runs_short(short_thesis):
     # The simple model has no gravity; the complex plant's G_2 is theta_g f_A(x).
     assert np.abs(comparison.extras["model_comparison"]["simple"]["G"]).max() < 1e-9
     assert top["scenarios"]["model-comparison"]["model_comparison"]["G2"]["max_abs_complex"] > 100.0
+    mismatch = next(o for o in summary.outputs if o.name == "thesis-mismatch")
+    assert mismatch.extras["sections"] and "summary" in top["scenarios"]["thesis-mismatch"]
 
 
 # ------------------------------------------------------------------------------------------

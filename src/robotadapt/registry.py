@@ -357,6 +357,11 @@ results as :class:`robotadapt.study.sections.StudySection` records in
 STUDY_KINDS.add("model-comparison", "robotadapt.config.schema:MODEL_COMPARISON",
                 "a simpler model's M, V, G against the plant's along the reference (thesis Figure 2.4)")
 
+# --- mismatch study (issue 12, helper H4) ---------------------------------------------------
+STUDY_KINDS.add("mismatch", "robotadapt.sam._mismatch_kind:MISMATCH",
+                "the SAM's simple model identified from the 3R plant's open- and closed-loop data, and the "
+                "residual force on x that no parameter of it absorbs (the thesis's model mismatch)")
+
 # --- simulation backends ------------------------------------------------------------------
 BACKENDS = Registry("simulation backend")
 """Where :func:`robotadapt.sim.simulate` runs its loop: each target has the signature of

@@ -123,7 +123,16 @@ def _nominal_snippet(result, log, model_name) -> str | None:
     return None if snippet is None else snippet(result, log, model_name, entry.meta["parameter_set"])
 
 
-def _validation_text(result, log) -> str:
+def _labels(result, aliases) -> dict:
+    """Coordinate name -> its label in the outputs: the log's name where it differs (``theta1 (q1)``)."""
+    names = result.model.coordinate_names
+    if aliases is None:
+        return {name: name for name in names}
+    return {name: name if alias == name else f"{alias} ({name})" for name, alias in zip(names, aliases)}
+
+
+def _validation_text(result, log, aliases=None) -> str:
+    labels = _labels(result, aliases)
     lines = [f"# Validation of the identified model ({log})", ""]
     if result.validation is None:
         return "\n".join(lines + ["No samples were held out (--holdout 0)."]) + "\n"
@@ -134,8 +143,9 @@ def _validation_text(result, log) -> str:
     for name in result.model.coordinate_names:
         row = v[name]
         ratio = row["rms"] / row["measured_rms"] if row["measured_rms"] > 0 else math.nan
-        lines.append(f"| {name} | {row['rms']:.4g} | {row['max']:.4g} | {row['measured_rms']:.4g} | {ratio:.3g} |")
-    lines += ["", "Fit residual RMS: " + ", ".join(f"{n} {r['rms']:.4g}" for n, r in result.residual.items()),
+        lines.append(f"| {labels[name]} | {row['rms']:.4g} | {row['max']:.4g} | {row['measured_rms']:.4g} | "
+                     f"{ratio:.3g} |")
+    lines += ["", "Fit residual RMS: " + ", ".join(f"{labels[n]} {r['rms']:.4g}" for n, r in result.residual.items()),
               f"Condition number (weighted base regressor): {result.condition_number:.4g}; "
               f"with unit-norm columns {result.condition_number_scaled:.4g}."]
     return "\n".join(lines) + "\n"
@@ -164,7 +174,7 @@ def print_base(name: str, latex: bool = False, model=None) -> None:
         print(f"  {k}. {text}" + ("" if chain is None else f"    [{label}]"))
 
 
-def _validation_plot(result, path) -> None:
+def _validation_plot(result, path, aliases=None) -> None:
     """Measured and predicted held-out torques per coordinate, with the residual (PNG)."""
     import matplotlib
 
@@ -175,12 +185,13 @@ def _validation_plot(result, path) -> None:
 
     data = result.held_out
     names = result.model.coordinate_names
+    labels = _labels(result, aliases)
     figure, axes = plt.subplots(len(names), 1, figsize=(7.0, 2.4 * len(names)), sharex=True, squeeze=False)
     for j, (axis, name) in enumerate(zip(axes[:, 0], names)):
         axis.plot(data["t"], data["measured"][:, j], label="measured (filtered)")
         axis.plot(data["t"], data["predicted"][:, j], "--", label="predicted")
         axis.plot(data["t"], data["measured"][:, j] - data["predicted"][:, j], label="residual")
-        axis.set_ylabel(f"{name} force")
+        axis.set_ylabel(f"{labels[name]} force")
         axis.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=8)
     axes[-1, 0].set_xlabel("t (s), held-out samples")
@@ -212,9 +223,10 @@ def run(args) -> int:
     data = {"model": args.model, "log": str(args.data), "units": "SI (kg, m, kg m^2; forces N m or N)",
             **result.to_dict()}
     write_text_atomic(out / "parameters.json", json.dumps(data, indent=2) + "\n")
-    write_text_atomic(out / "validation.md", _validation_text(result, args.data))
+    aliases = _aliases(args.model)
+    write_text_atomic(out / "validation.md", _validation_text(result, args.data, aliases))
     if result.held_out is not None:
-        _validation_plot(result, out / "validation.png")
+        _validation_plot(result, out / "validation.png", aliases)
     snippet = _nominal_snippet(result, args.data, args.model)
     if snippet is not None:
         write_text_atomic(out / "nominal.toml", snippet)

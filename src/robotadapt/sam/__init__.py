@@ -46,7 +46,8 @@ _EXPORTS = {
     "identifiable_combinations": "_combinations",
     **dict.fromkeys(("COMPLEX_SYMBOLS", "PAYLOAD_INERTIA_SYMBOLS", "SIMPLE_SYMBOLS", "complex_equations",
                      "simple_equations"), "_symbols"),
-    **dict.fromkeys(("MismatchStudy", "augmented_nominal_model", "mismatch_study", "open_loop_log"), "_mismatch"),
+    **dict.fromkeys(("MismatchStudy", "augmented_nominal_model", "mismatch_sections", "mismatch_study", "open_loop_data",
+                     "open_loop_log", "run_mismatch_study"), "_mismatch"),
 }
 """Public name -> the private module of this package that defines it."""
 
