@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from robotadapt.dynamics.rnea import chain_dh_rows, newton_euler
+from robotadapt.dynamics.rnea import chain_geometries, newton_euler
 
 
 def _rot_x(angle):
@@ -86,7 +86,8 @@ class NewtonEulerTerms:
 
     def __init__(self, chain, link_masses=None):
         self.kinds = chain.joint_kinds
-        self.dh = [tuple(float(v) for v in row) for row in chain_dh_rows(chain)]
+        # Python floats throughout: the DH rows of the thesis chain (a DH chain).
+        self.dh = [tuple(float(v) for v in row) for row in chain_geometries(chain)]
         links = []
         for index, link in enumerate(chain.links):
             p = np.asarray(link.inertial_parameters, dtype=float)

@@ -1,27 +1,25 @@
-"""Native backend figures: per-call dynamics beside JAX and Pinocchio, the exported controller step.
+"""The ``"native"`` block of ``bench/results.json``: the native backend beside JAX and Pinocchio.
 
-Run ``python -m benchmarks.native [--json PATH] [--quick] [--batch-runs N] [--jax-batch-runs N]``.
-Prints a table and, with ``--json``, writes the figures in the shape of ``bench/results.json``'s
-``"native"`` section (``thesis_run_s``, ``speedup_vs_jax``, ``compile_cold_s``,
-``compile_cached_s``, ``batch_runs_per_s``, ``algorithms_us_per_call``, ``controller_step_ns``).
+Run by ``make bench`` (``python -m benchmarks.run``, section ``native``) or alone as
+``python -m benchmarks.native [--json PATH] [--quick]``. :func:`section` measures, in one
+process unless said otherwise (the machine may be shared: compare ratios, not times across runs):
 
-* The closed loop: the thesis case-3 adaptive run (10 s, 10 001 samples) by
-  ``robotadapt.native.simulate`` and by the JAX path (``robotadapt.simulate``, its program
-  compiled first), best of 3; ``compile_cold_s`` is the first native run in the process with an
-  empty library cache (trace + C compile + run), ``compile_cached_s`` the same with the library
-  cached (trace + load + run); batches of full runs with the sweep's summary
-  (``RunMetrics``) on 1 thread and on every CPU, and a JAX batch beside them.
-
-* Per call, one state, from Python on NumPy arrays: ``robotadapt.native.compile(model)`` beside
-  ``jax.jit`` of the public function (arguments NumPy, result blocked on) and Pinocchio
-  (``pin.rnea``, ``pin.crba``, ``pin.aba``, ``pin.computeJointTorqueRegressor``) on the UR5 of
-  the shipped URDF; batched: microseconds per state for a batch of 1 000 (one foreign call).
-* The thesis case-3 adaptive controller exported with :func:`robotadapt.native.export_controller`
-  and timed by its own ``make check`` harness (load of the inputs + step, replayed until 0.2 s).
-* Compile: a cold build of UR5's ``rnea`` into an empty cache, and the same library loaded
-  from the filled cache by a new object.
-
-Every timing is the best of a few repetitions; the machine may be shared.
+* ``thesis_run_s``: the thesis case-3 adaptive run (10 s, 10 001 samples) on the native backend,
+  best of 3; ``speedup_vs_jax`` against the JAX path in the same process; ``speedup_vs_pinocchio_loop``
+  against the Python loop over Pinocchio of the ``thesis_run`` section of the same ``make bench``;
+* ``compile_cold_s`` / ``compile_cached_s``: the first native run minus a steady one, in a fresh
+  process with an empty cache directory and in a second one with what the first left (the traced
+  loop and the library: no trace, no compile);
+* ``batch_runs_per_s``: batches of 1 000 and 10 000 full thesis runs with the sweep's summary
+  (the top-level ``batch`` section's when the default backend is native), and a JAX batch beside;
+* ``sweep_10000_local_cluster_s``: ``robotadapt sweep --workers 2 --backend native`` of the
+  10 000-run sweep (the top-level ``sweep`` section's when the default is native);
+* ``controller_step_ns``: the thesis adaptive controller exported with
+  :func:`robotadapt.native.export_controller`, timed by its own ``make check`` harness;
+* ``algorithms_us_per_call``: per call, one state, from Python on NumPy arrays:
+  ``robotadapt.native.compile(model)`` beside Pinocchio (``pin.rnea``, ``pin.crba``, ``pin.aba``,
+  ``pin.computeJointTorqueRegressor``, UR5 of the shipped URDF; ``algorithms_detail`` adds
+  batched calls; ``python -m benchmarks.native`` alone adds ``jax.jit`` of the public functions).
 """
 
 from __future__ import annotations
@@ -31,6 +29,7 @@ import json
 import os
 import re
 import subprocess
+import sys
 import tempfile
 import time
 import timeit
@@ -57,7 +56,7 @@ def _pinocchio_functions(ra):
             "regressor": lambda q, qd, qdd: pin.computeJointTorqueRegressor(model, data, q, qd, qdd)}
 
 
-def algorithms(ra, number):
+def algorithms(ra, number, with_jax=True):
     import jax
 
     from robotadapt import native
@@ -82,8 +81,9 @@ def algorithms(ra, number):
             fast = getattr(compiled, name)
             jitted = jax.jit(lambda *a, f=function: f(model, *a))
             row = {"native": _per_call_us(lambda: fast(*args), number),
-                   "native_batch_per_state": _per_call_us(lambda: fast(*batch[:arity[name]]), 20) / 1000,
-                   "jax_jit": _per_call_us(lambda: jitted(*args).block_until_ready(), number, repeats=3)}
+                   "native_batch_per_state": _per_call_us(lambda: fast(*batch[:arity[name]]), 20) / 1000}
+            if with_jax:    # the public functions under jax.jit cost up to ~10 ms per call: minutes
+                row["jax_jit"] = _per_call_us(lambda: jitted(*args).block_until_ready(), number, repeats=3)
             if pinocchio is not None and chain_name == "ur5":
                 row["pinocchio"] = _per_call_us(lambda: pinocchio[name](*state), number)
             figures[chain_name][name] = row
@@ -111,39 +111,6 @@ def controller_step_ns(ra, samples):
             result.stdout.strip())
 
 
-def compile_times(ra):
-    from robotadapt import native
-    from robotadapt.native import _build
-
-    with tempfile.TemporaryDirectory() as directory:
-        saved = os.environ.get("ROBOTADAPT_CACHE_DIR")
-        os.environ["ROBOTADAPT_CACHE_DIR"] = directory
-        try:
-            chain = ra.robot("ur5")
-            zeros = (np.zeros(6),) * 3
-            started = time.perf_counter()
-            cold = native.compile(chain)
-            cold.rnea(*zeros)
-            cold_s = time.perf_counter() - started
-            _build.load.cache_clear()
-            started = time.perf_counter()
-            cached = native.compile(chain)
-            cached.rnea(*zeros)
-            cached_s = time.perf_counter() - started
-            source = cached._rnea.source
-            for path in Path(directory, "native").glob("ra_*"):
-                path.unlink()
-            started = time.perf_counter()
-            _build.build(source)
-            cc_s = time.perf_counter() - started
-        finally:
-            if saved is None:
-                os.environ.pop("ROBOTADAPT_CACHE_DIR")
-            else:
-                os.environ["ROBOTADAPT_CACHE_DIR"] = saved
-    return cold_s, cached_s, cc_s
-
-
 def _best(fn, repeats):
     best = float("inf")
     for _ in range(repeats):
@@ -153,110 +120,158 @@ def _best(fn, repeats):
     return best
 
 
-def closed_loop(ra, batch_runs, repeats, jax_batch_runs):
-    """The thesis case-3 adaptive run (10 s, 10 001 samples) on both backends, and native batches."""
-    from robotadapt import native
-    from robotadapt.config import load
-    from robotadapt.native import _build, _simulate
-    from robotadapt.sim import payload_schedule
-    from robotadapt.sim.batch import Run, simulate_batch
-    from robotadapt.study.build import build_controller, build_plant, build_reference, build_run_options, build_schedule
-    from robotadapt.study.metrics import RunMetrics
+def closed_loop(ra, repeats):
+    """The thesis case-3 adaptive run (10 s, 10 001 samples) on both backends, in this process."""
+    from robotadapt.native import _simulate
 
-    scenario = load("thesis-case3")
-    spec = next(spec for spec in scenario.controllers if spec.name == "adaptive")
-    plant, reference = build_plant(scenario), build_reference(scenario)
-    schedule, options = build_schedule(scenario, plant), build_run_options(scenario)
-    controller = build_controller(scenario, spec)
-    substeps = scenario.simulation.substeps
+    plant, controller, reference, schedule, options, substeps = _thesis_pieces()
 
-    def run(simulate):
-        return simulate(plant, controller, reference, schedule=schedule, substeps=substeps, check=False, **options)
+    def run(backend):
+        return ra.simulate(plant, controller, reference, schedule=schedule, substeps=substeps, check=False,
+                           backend=backend, **options)
 
     figures = {}
-    with tempfile.TemporaryDirectory() as directory:
-        saved = os.environ.get("ROBOTADAPT_CACHE_DIR")
-        os.environ["ROBOTADAPT_CACHE_DIR"] = directory
-        try:
-            figures["compile_cold_s"] = _best(lambda: run(native.simulate), 1)   # trace + cc + the run
-            _simulate._PROGRAMS.clear()
-            _build.load.cache_clear()
-            figures["compile_cached_s"] = _best(lambda: run(native.simulate), 1)  # trace + load + the run
-        finally:
-            if saved is None:
-                os.environ.pop("ROBOTADAPT_CACHE_DIR")
-            else:
-                os.environ["ROBOTADAPT_CACHE_DIR"] = saved
-    figures["thesis_run_s"] = _best(lambda: run(native.simulate), repeats)
-    run(ra.simulate)                                                    # compile (or load) the JAX program
-    figures["jax_thesis_run_s"] = _best(lambda: run(ra.simulate), repeats)
+    run("native")                                                       # trace (or load) and compile
+    figures["thesis_run_s"] = _best(lambda: run("native"), repeats)
+    run("jax")                                                          # compile (or load) the JAX program
+    figures["jax_thesis_run_s"] = _best(lambda: run("jax"), repeats)
     figures["speedup_vs_jax"] = figures["jax_thesis_run_s"] / figures["thesis_run_s"]
     program = next(iter(_simulate._PROGRAMS.values()))
     figures["loop_operations_per_sample"] = program.step_operations
     figures["native_us_per_sample"] = figures["thesis_run_s"] / reference.t.shape[0] * 1e6
+    return figures
 
-    metrics = RunMetrics(adaptive=True)
-    masses = np.linspace(10.0, 400.0, max(batch_runs, jax_batch_runs))
-    runs = [Run(plant, controller, schedule=payload_schedule(plant, [(2.0, float(m))]), **{
-        key: options[key] for key in ("noise", "torque_limit", "divergence_bound", "seed", "workspace")})
-        for m in masses]
-    sensor = options["sensor"]
-    native.simulate_batch(runs[:4], reference, sensor=sensor, substeps=substeps, summary=metrics)   # summary compile
-    per_s = {}
-    for threads in sorted({1, native.default_threads()}):
-        elapsed = _best(lambda: native.simulate_batch(runs[:batch_runs], reference, sensor=sensor, substeps=substeps,
-                                                      summary=metrics, threads=threads, block_size=256), 1)
-        per_s[f"threads_{threads}"] = batch_runs / elapsed
-    figures["batch_runs_per_s"] = {str(batch_runs): max(per_s.values()), **{f"{str(batch_runs)}_{k}": v
-                                                                             for k, v in per_s.items()}}
-    if jax_batch_runs:
-        simulate_batch(runs[:jax_batch_runs], reference, sensor=sensor, substeps=substeps, summary=metrics)
-        elapsed = _best(lambda: simulate_batch(runs[:jax_batch_runs], reference, sensor=sensor, substeps=substeps,
-                                               summary=metrics), 1)
-        figures["jax_batch_runs_per_s"] = {str(jax_batch_runs): jax_batch_runs / elapsed}
+
+def _thesis_pieces():
+    from robotadapt.config import load
+    from robotadapt.study.build import build_controller, build_plant, build_reference, build_run_options, build_schedule
+
+    scenario = load("thesis-case3")
+    spec = next(spec for spec in scenario.controllers if spec.name == "adaptive")
+    plant, reference = build_plant(scenario), build_reference(scenario)
+    return (plant, build_controller(scenario, spec), reference, build_schedule(scenario, plant),
+            build_run_options(scenario), scenario.simulation.substeps)
+
+
+_FIRST_RUN = """
+import json, time, sys
+started = time.perf_counter()
+import robotadapt as ra
+from benchmarks.native import _thesis_pieces
+plant, controller, reference, schedule, options, substeps = _thesis_pieces()
+imported = time.perf_counter() - started
+def run():
+    ra.simulate(plant, controller, reference, schedule=schedule, substeps=substeps, check=False, backend="native",
+                **options)
+started = time.perf_counter(); run(); first = time.perf_counter() - started
+started = time.perf_counter(); run(); steady = time.perf_counter() - started
+print(json.dumps({"first": first, "steady": steady, "imported": imported}))
+"""
+
+
+def first_run_times():
+    """``(cold, cached)``: first native thesis run minus a steady one, in fresh processes (trace + cc + load).
+
+    The first process starts with an empty cache directory (``ROBOTADAPT_CACHE_DIR``), the
+    second with what the first one left: the traced loop and the library, so it neither traces
+    nor compiles.
+    """
+    with tempfile.TemporaryDirectory() as cache:
+        environment = {**os.environ, "ROBOTADAPT_CACHE_DIR": cache, "PYTHONPATH": str(Path(__file__).parent.parent)}
+        figures = []
+        for _ in range(2):
+            output = subprocess.run([sys.executable, "-c", _FIRST_RUN], env=environment, check=True,
+                                    capture_output=True, text=True).stdout
+            measured = json.loads(output.strip().splitlines()[-1])
+            figures.append(measured["first"] - measured["steady"])
+    return figures[0], figures[1]
+
+
+def batches(ra, sizes, duration_of, threads=None, backend="native"):
+    """Runs per second of batches of full thesis runs (RunMetrics summary, RK4 1 sub-step), second call.
+
+    ``duration_of(size)``: the run length (s) measured for that size (``None``: the scenario's
+    10 s); the figure is scaled to 10 s runs (the cost is linear in the samples).
+    """
+    from benchmarks.run import _batch_runs, _thesis
+    from robotadapt.sim.batch import simulate_batch
+    from robotadapt.study.metrics import RunMetrics
+
+    out = {}
+    for size in sizes:
+        duration = duration_of(size)
+        plant, controller, reference, schedule, _ = _thesis(duration=duration)
+        runs = _batch_runs(size, plant, controller, schedule)
+        summary = RunMetrics(adaptive=True)
+
+        def batch():
+            simulate_batch(runs, reference, substeps=1, summary=summary, backend=backend, threads=threads)
+
+        batch()
+        elapsed = _best(batch, 1)
+        scale = 1.0 if duration is None else duration / 10.0
+        out[str(size)] = size / elapsed * scale
+    return out
+
+
+def section(quick: bool, results: dict) -> dict:
+    """The ``"native"`` block of ``bench/results.json`` (the issue's keys), measured in this process.
+
+    ``results`` holds the run's other sections: the Pinocchio loop of ``thesis_run`` (same
+    run) gives ``speedup_vs_pinocchio_loop``; the default-backend ``batch``/``sweep`` figures
+    are the native ones when the default is native (they are not measured twice).
+    """
+    import robotadapt as ra
+    from benchmarks.run import LONG_BATCH, sweep_10000
+    from robotadapt.sim.backend import choose_backend
+
+    default = choose_backend()[0]
+    loop = closed_loop(ra, 1 if quick else 3)
+    cold, cached = first_run_times()
+    figures = dict(loop, compile_cold_s=cold, compile_cached_s=cached)
+    pinocchio = results.get("thesis_run", {}).get("pinocchio_loop_s")
+    if pinocchio is not None and not quick:
+        figures["speedup_vs_pinocchio_loop"] = pinocchio / loop["thesis_run_s"]
+    elif pinocchio is not None:      # --quick: the thesis section ran 3 s, this run 10 s
+        figures["speedup_vs_pinocchio_loop"] = pinocchio * 10.0 / 3.0 / loop["thesis_run_s"]
+    step_ns, operations, _ = controller_step_ns(ra, 500 if quick else 3000)
+    figures.update(controller_step_ns=step_ns, controller_step_operations=operations)
+    sizes = (100, 1000) if quick else (1000, 10000)
+    if default == "native" and "batch" in results and not quick:
+        figures["batch_runs_per_s"] = {size: results["batch"]["runs_per_s"][size] for size in ("1000", "10000")}
+    else:
+        figures["batch_runs_per_s"] = batches(ra, sizes, lambda size: 3.0 if quick else (
+            2.5 if size >= LONG_BATCH else None))
+    figures["jax_batch_runs_per_s"] = batches(ra, (100,) if quick else (1000,), lambda size: 3.0 if quick else None,
+                                              backend="jax")
+    if default == "native" and "sweep" in results:
+        figures["sweep_10000_local_cluster_s"] = results["sweep"]["seconds"]
+    else:
+        figures["sweep_10000_local_cluster_s"] = sweep_10000(quick, backend="native")["seconds"]
+    detail = algorithms(ra, 200 if quick else 2000, with_jax=False)   # jax.jit: the "algorithms" section
+    figures["algorithms_us_per_call"] = {chain: {name: {"native": row["native"], "pinocchio": row.get("pinocchio")}
+                                                 for name, row in rows.items()} for chain, rows in detail.items()}
+    figures["algorithms_detail"] = detail
+    figures["default_backend"] = default
+    figures["load_average"] = os.getloadavg()
+    figures["note"] = ("ratios measured within one process; batch and sweep figures of 10 000 runs measured on 2.5 s "
+                       "runs and scaled to 10 s; --quick shrinks every figure (smoke test)")
     return figures
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="write the figures to this file")
-    parser.add_argument("--quick", action="store_true", help="fewer repetitions (smoke test)")
-    parser.add_argument("--batch-runs", type=int, help="runs of the native batch (default 1000; --quick 50)")
-    parser.add_argument("--jax-batch-runs", type=int, help="runs of the JAX batch beside it (default 200; --quick 0)")
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions, smaller batches (smoke test)")
     options = parser.parse_args(argv)
     import robotadapt as ra
 
-    number = 200 if options.quick else 5000
-    loop = closed_loop(ra, options.batch_runs or (50 if options.quick else 1000), 1 if options.quick else 3,
-                       options.jax_batch_runs if options.jax_batch_runs is not None else (0 if options.quick else 200))
-    figures = algorithms(ra, number)
-    step_ns, operations, harness = controller_step_ns(ra, 500 if options.quick else 3000)
-    cold_s, cached_s, cc_s = compile_times(ra)
-    print(f"{'chain':<12} {'algorithm':<17} {'native us':>10} {'batch us/state':>15} {'jax.jit us':>11} "
-          f"{'pinocchio us':>13}")
-    for chain, rows in figures.items():
-        for name, row in rows.items():
-            pin = f"{row['pinocchio']:13.2f}" if "pinocchio" in row else f"{'-':>13}"
-            print(f"{chain:<12} {name:<17} {row['native']:10.2f} {row['native_batch_per_state']:15.3f} "
-                  f"{row['jax_jit']:11.1f} {pin}")
-    print(f"thesis case-3 adaptive controller step ({operations} operations): {step_ns:.1f} ns  [{harness}]")
-    print(f"compile UR5 rnea: cold {cold_s:.2f} s (trace + cc), cached {cached_s:.3f} s (trace + load), "
-          f"cc alone {cc_s:.2f} s")
-    print(f"thesis case-3 adaptive run (10 001 samples, {loop['loop_operations_per_sample']} operations per sample): "
-          f"native {loop['thesis_run_s'] * 1e3:.1f} ms ({loop['native_us_per_sample']:.2f} us per sample), "
-          f"JAX {loop['jax_thesis_run_s'] * 1e3:.1f} ms, speed-up {loop['speedup_vs_jax']:.1f}x")
-    print(f"first native run in a process: cold cache {loop['compile_cold_s']:.2f} s (trace + cc + run), "
-          f"cached library {loop['compile_cached_s']:.2f} s (trace + load + run)")
-    print(f"native batches of full thesis runs (RunMetrics summary): {loop['batch_runs_per_s']}"
-          + (f"; JAX: {loop['jax_batch_runs_per_s']}" if "jax_batch_runs_per_s" in loop else ""))
-    print(f"load average while measuring: {os.getloadavg()} (the machine may be shared)")
+    figures = section(options.quick, {})
+    figures["algorithms_detail"] = algorithms(ra, 200 if options.quick else 2000)
+    print(json.dumps({key: value for key, value in figures.items() if key != "algorithms_detail"}, indent=2))
     if options.json:
-        document = {**loop, "algorithms_us_per_call": figures, "controller_step_ns": step_ns,
-                    "controller_step_operations": operations, "dynamics_compile_cold_s": cold_s,
-                    "dynamics_compile_cached_s": cached_s, "dynamics_compile_cc_only_s": cc_s,
-                    "load_average": os.getloadavg()}
         with open(options.json, "w") as handle:
-            json.dump(document, handle, indent=2)
+            json.dump(figures, handle, indent=2)
 
 
 if __name__ == "__main__":

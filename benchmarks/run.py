@@ -12,7 +12,11 @@ Writes ``bench/results.json`` and ``bench/results.md`` (a readable table). Secti
 * ``sweep_10000_local_cluster_s`` -- a 10 000-run sweep file (payload mass x adaptation gain)
   through ``robotadapt sweep --workers 2``;
 * ``algorithms`` -- ``rnea``, ``mass_matrix`` and ``regressor`` per evaluation for the SAM
-  chains and a 6-link chain, single and batched, beside Pinocchio's.
+  chains and a 6-link chain, single and batched, beside Pinocchio's;
+* ``native`` -- the native backend's figures beside JAX and Pinocchio (:mod:`benchmarks.native`).
+
+The simulations of ``thesis_run``, ``batch`` and ``sweep`` run on the default backend
+(:mod:`robotadapt.sim.backend`: native where a C compiler is found; ``backend`` says which).
 
 Every timing is the best of a few repetitions (the machine may be shared). ``--quick`` shrinks
 every section (smoke test of the script; its figures are not the reported ones).
@@ -266,7 +270,7 @@ chunk_size = {chunk}
 """
 
 
-def sweep_10000(quick: bool) -> dict:
+def sweep_10000(quick: bool, backend: str | None = None) -> dict:
     a, b, chunk = (10, 4, 20) if quick else (100, 100, 500)
     with tempfile.TemporaryDirectory() as directory:
         path = Path(directory) / "sweep.toml"
@@ -274,7 +278,8 @@ def sweep_10000(quick: bool) -> dict:
                                      duration='"simulation.duration" = 3.0' if quick else ""))
         started = time.perf_counter()
         subprocess.run([sys.executable, "-m", "robotadapt.cli", "sweep", str(path), "--out",
-                        str(Path(directory) / "out"), "--workers", "2", "--no-progress", "--quiet"], check=True)
+                        str(Path(directory) / "out"), "--workers", "2", "--no-progress", "--quiet"]
+                       + ([] if backend is None else ["--backend", backend]), check=True)
         seconds = time.perf_counter() - started
         import pandas as pd
 
@@ -421,23 +426,28 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", default="bench", help="output directory (default: bench)")
     parser.add_argument("--quick", action="store_true", help="shrink every section (smoke test; not the figures)")
-    parser.add_argument("--only", action="append", choices=["thesis", "batch", "sweep", "algorithms"],
+    parser.add_argument("--only", action="append", choices=["thesis", "batch", "sweep", "algorithms", "native"],
                         help="run only these sections (repeatable)")
     args = parser.parse_args(argv)
     import robotadapt  # noqa: F401  (float64)
 
-    sections = args.only or ["thesis", "batch", "sweep", "algorithms"]
-    results = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick}
+    from benchmarks import native
+    from robotadapt.sim.backend import describe_backend
+
+    sections = args.only or ["thesis", "batch", "sweep", "algorithms", "native"]
+    results = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M"), "quick": args.quick,
+               "backend": describe_backend()}
     out = Path(args.out)
     previous = out / "results.json"
     if args.only and previous.exists():
         results = {**json.loads(previous.read_text()), **results}
-    timings = {}
+    timings, measured = {}, {}      # measured: this run's sections (the native one reuses them, not older ones)
     for name, fn in (("thesis", thesis_run), ("batch", batch_throughput), ("sweep", sweep_10000),
-                     ("algorithms", algorithms)):
+                     ("algorithms", algorithms), ("native", lambda quick: native.section(quick, measured))):
         if name in sections:
             started = time.perf_counter()
-            results[{"thesis": "thesis_run"}.get(name, name)] = fn(args.quick)
+            key = {"thesis": "thesis_run"}.get(name, name)
+            results[key] = measured[key] = fn(args.quick)
             timings[name] = time.perf_counter() - started
             print(f"benchmarks: {name} done in {timings[name]:.0f} s", file=sys.stderr)
     if "batch" in results:

@@ -28,6 +28,16 @@ from robotadapt.sim.scalarize import scalarize, to_scalars
 
 simulate_module = importlib.import_module("robotadapt.sim.simulate")
 
+
+@pytest.fixture(scope="module", autouse=True)
+def jax_backend():
+    """This file tests the JAX program (layouts, padding, compilations); the native loop has tests/test_native.py."""
+    from robotadapt.sim.backend import set_default_backend
+
+    set_default_backend("jax")
+    yield
+    set_default_backend(None)
+
 DT = 1e-3
 DURATION = 0.3
 

@@ -12,6 +12,7 @@ import re
 import subprocess
 import threading
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -87,6 +88,28 @@ def test_every_primitive_matches_xla():
     for index, (g, e) in enumerate(zip(got, expected)):
         assert np.asarray(g).dtype == np.asarray(e).dtype, index
         assert relative_error(g, e) <= RTOL, index
+
+
+def _round_trips(y, x, u):
+    """Sines and cosines of angles made by atan2 and acos, through negation, sums and differences."""
+    a, b = jnp.arctan2(y, x), jnp.arccos(u)
+    angles = (a, b, -b, a - b, a + 0.3, -(a - b) + a, jnp.arctan2(jnp.sin(a - b), jnp.cos(a - b)))
+    return jnp.stack([f(angle) for angle in angles for f in (jnp.sin, jnp.cos)])
+
+
+def test_trigonometric_round_trips_are_rewritten_and_equal_libm():
+    from robotadapt.sim.scalarize import scalar_graph
+
+    rng = np.random.default_rng(3)
+    y = np.concatenate([rng.normal(size=30) * 3, [0.0, -0.0, 2.0, 1e-300]])
+    x = np.concatenate([rng.normal(size=30) * 3, [0.0, 0.0, -2.0, 1e-300]])
+    u = np.concatenate([rng.uniform(-1, 1, size=30), [1.0, -1.0, 0.0, 1.5]])    # 1.5: acos is NaN
+    names = [node.primitive.name for node in scalar_graph(_round_trips, 0.0, 0.0, 0.0).order if node.kind == "op"]
+    assert not {"sin", "cos", "atan2", "acos"} & set(names), names     # no transcendental is left
+    got = NativeFunction(_round_trips, 0.0, 0.0, 0.0)(y, x, u)
+    expected = np.asarray(jax.vmap(_round_trips)(y, x, u))
+    assert np.array_equal(np.isnan(got), np.isnan(expected))
+    np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-15)
 
 
 def test_nan_propagation_of_max_min_and_select():
@@ -383,7 +406,7 @@ OPTIONS = {"noise": MeasurementNoise([1e-3, 1e-3], [1e-2, 1e-2], [1e-4, 0.0]), "
 def test_native_loop_equals_jax_sample_by_sample(changes, status):
     plant, controller, reference, schedule = _small_loop()
     options = {**OPTIONS, **changes}
-    expected = ra.simulate(plant, controller, reference, schedule=schedule, check=False, **options)
+    expected = ra.simulate(plant, controller, reference, schedule=schedule, check=False, backend="jax", **options)
     got = native.simulate(plant, controller, reference, schedule=schedule, check=False, **options)
     assert int(expected.status) == status
     assert_same_run(got, expected)
@@ -424,9 +447,9 @@ def test_native_batch_equals_jax_batch_with_summary():
     runs = [Run(plant, ra.ComputedTorque(plant, kp, 2 * kp ** 0.5),
                 schedule=payload_schedule(plant, [(0.15, mass)]), noise=OPTIONS["noise"], seed=seed)
             for seed, (kp, mass) in enumerate([(16.0, 1.0), (36.0, 2.0), (64.0, 3.0)])]
-    assert_same_run(native.simulate_batch(runs, reference, threads=2), simulate_batch(runs, reference))
+    assert_same_run(native.simulate_batch(runs, reference, threads=2), simulate_batch(runs, reference, backend="jax"))
     metrics = RunMetrics(adaptive=False)   # computed-torque runs: no estimates
-    expected = simulate_batch(runs, reference, summary=metrics)
+    expected = simulate_batch(runs, reference, summary=metrics, backend="jax")
     got = native.simulate_batch(runs, reference, summary=metrics, threads=2)
     assert set(got) == set(expected)
     for key, value in expected.items():
@@ -457,7 +480,7 @@ def test_untranslatable_operation_of_the_sample_alone_is_evaluated_by_jax():
     plant, _, reference, schedule = _small_loop()
     law = _SampleLoop(plant, 100.0, 20.0)
     got = native.simulate(plant, law, reference, schedule=schedule, check=False)
-    expected = ra.simulate(plant, law, reference, schedule=schedule, check=False)
+    expected = ra.simulate(plant, law, reference, schedule=schedule, check=False, backend="jax")
     assert_same_run(got, expected)
 
 
@@ -494,7 +517,7 @@ def _scenario_runs(name, duration, event_time):
 def test_builtin_scenario_trajectories_equal_on_both_backends(name, duration, event):
     for run, plant, controller, reference, schedule, substeps, options in _scenario_runs(name, duration, event):
         expected = ra.simulate(plant, controller, reference, schedule=schedule, substeps=substeps, check=False,
-                               **options)
+                               backend="jax", **options)
         got = native.simulate(plant, controller, reference, schedule=schedule, substeps=substeps, check=False,
                               **options)
         assert_same_run(got, expected)
@@ -508,3 +531,57 @@ def test_simulate_names_an_unknown_backend_before_any_work():
     reference = ra.reference.point_to_point([0.0, 0.5], [0.3, 1.0], duration=0.05, dt=0.01)
     with pytest.raises(ra.ConfigError, match="unknown simulation backend 'gpu'; known: jax, native"):
         ra.simulate(arm, controller, reference, backend="gpu")
+
+
+# ---------------------------------------------------------------------------------------------
+# the on-disk cache of traced loops (robotadapt.native._graphs)
+
+
+def test_a_second_process_loads_the_traced_loop_instead_of_tracing(cache_dir, monkeypatch):
+    from robotadapt.native import _graphs, _program, _simulate
+
+    plant, controller, reference, schedule = _small_loop()
+    options = {"torque_limit": [60.0, 25.0], "substeps": 3}       # a structure no other test builds
+    _simulate._PROGRAMS.clear()
+    traced = native.simulate(plant, controller, reference, schedule=schedule, check=False, **options)
+    entries = list((cache_dir / "graphs").glob("*.pkl"))
+    assert entries and not list((cache_dir / "graphs").glob("*.tmp"))
+    _simulate._PROGRAMS.clear()                                      # as a new process finds it
+
+    def no_trace(*args, **kwargs):
+        raise AssertionError("traced although the loop is cached")
+
+    monkeypatch.setattr(_program, "scalar_graph", no_trace)
+    other = ra.ComputedTorque(plant, 64.0, 16.0)                    # other numbers, same structure
+    loaded = native.simulate(plant, controller, reference, schedule=schedule, check=False, **options)
+    assert next(iter(_simulate._PROGRAMS.values())).cached
+    for name in SIGNALS + ("status", "saturation_time", "failure_time"):
+        assert np.array_equal(getattr(loaded, name), getattr(traced, name), equal_nan=True), name
+    native.simulate(plant, other, reference, schedule=schedule, check=False, **options)
+    # A damaged entry is ignored (traced again) and rewritten.
+    for entry in entries:
+        entry.write_bytes(b"not a pickle")
+    assert _graphs.load(entries[0].stem) is None
+
+
+def test_structure_key_separates_structures_and_refuses_unknown_code():
+    from robotadapt.native import _graphs
+    from robotadapt.sim import batch
+
+    plant, controller, reference, schedule = _small_loop()
+
+    def key(run, sensor=None, substeps=4):
+        prepared = batch._prepare(run, reference, SensorOptions() if sensor is None else sensor)
+        one = jax.tree.map(lambda leaf: jax.ShapeDtypeStruct(np.shape(leaf), leaf.dtype), prepared.dynamic)
+        sensor_static = eqx.filter(SensorOptions() if sensor is None else sensor, eqx.is_array, inverse=True)
+        return _graphs.structure_key(one, prepared.static.tree, prepared.splits, sensor_static, substeps, 2)
+
+    base = key(Run(plant, controller, schedule=schedule))
+    assert base is not None and len(base) == 64
+    assert key(Run(plant, ra.ComputedTorque(plant, 9.0, 6.0), schedule=payload_schedule(plant, [(0.1, 7.0)]))) == base
+    assert key(Run(plant, controller, schedule=schedule), substeps=2) != base
+    assert key(Run(plant, controller, schedule=schedule), sensor=SensorOptions("filtered")) != base
+    assert key(Run(plant, controller)) != base                                      # no events
+    assert key(Run(plant, controller, schedule=schedule, noise=OPTIONS["noise"])) != base
+    # A class defined outside robotadapt: its code is not in the key, so it is never cached on disk.
+    assert key(Run(plant, _SampleLoop(plant, 100.0, 20.0), schedule=schedule)) is None

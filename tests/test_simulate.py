@@ -306,14 +306,15 @@ def test_vmap_over_payload_masses_equals_a_loop(plant, path):
 
 
 def test_other_numbers_do_not_recompile(plant, path):
-    cl.run(plant, mismatched_controller(), path)
+    """The JAX program (the native loop has its own per-structure cache, ``tests/test_native.py``)."""
+    cl.run(plant, mismatched_controller(), path, backend="jax")
     other_path = point_to_point([0.3, 0.8], [-0.4, 1.6], duration=cl.DURATION, dt=cl.DT)
     with cl.count_compilations() as compilations:
         result = cl.run(ra.sam.simple_chain({**TRUE, "m2": 50.0, "Lc1": 0.7}),
                         recorder(ra.sam.simple_chain({**ESTIMATED, "m1": 100.0}), [30.0, 25.0], [7.0, 6.0]),
                         other_path, schedule=payload_schedule(plant, [(1.5, 200.0)]),
                         noise=MeasurementNoise(q_std=1e-4, qd_std=1e-3, q_quantum=1e-5), torque_limit=[900.0, 800.0],
-                        divergence_bound=50.0, seed=3)
+                        divergence_bound=50.0, seed=3, backend="jax")
     assert result.ok
     assert compilations == [], f"{len(compilations)} recompilation(s) for new numbers"
 
@@ -321,9 +322,9 @@ def test_other_numbers_do_not_recompile(plant, path):
 @pytest.mark.slow
 def test_default_torque_limit_does_not_recompile(plant, path):
     """No limit and a given limit share a compile (a weakly typed default once split them)."""
-    simulate(plant, mismatched_controller(), path, torque_limit=1e9)
+    simulate(plant, mismatched_controller(), path, torque_limit=1e9, backend="jax")
     with cl.count_compilations() as compilations:
-        simulate(plant, mismatched_controller(), path)
+        simulate(plant, mismatched_controller(), path, backend="jax")
     assert compilations == []
 
 

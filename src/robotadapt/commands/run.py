@@ -63,6 +63,28 @@ def overrides_of(args) -> dict:
     return overrides
 
 
+def add_backend_option(parser) -> None:
+    """``--backend native|jax`` (shared by ``run`` and ``sweep``; choices from :data:`robotadapt.registry.BACKENDS`)."""
+    from ..registry import BACKENDS
+
+    parser.add_argument("--backend", choices=BACKENDS.names(), default=None,
+                        help="where the closed loop runs: native (generated C, fastest) or jax (default: native "
+                             "where a C compiler is found, jax otherwise; the summary on stdout says which and why)")
+
+
+def announce_backend(backend, quiet: bool) -> None:
+    """Print the one line saying which simulation backend ran and why, with the summary of a finished command.
+
+    On stdout, where the summary goes (stderr is the progress bar's and the errors'), after the
+    work: a command that stops on bad input prints its one error line and nothing else; nothing
+    when ``quiet``.
+    """
+    if not quiet:
+        from ..sim.backend import describe_backend
+
+        print(describe_backend(backend), flush=True)
+
+
 def register(subparsers) -> None:
     """Add the ``run`` subcommand to ``subparsers``."""
     parser = subparsers.add_parser(
@@ -83,6 +105,7 @@ def register(subparsers) -> None:
                         help="do not draw the progress bar on stderr")
     parser.add_argument("--quiet", action="store_true",
                         help="print nothing on success (errors and failures still go to stderr)")
+    add_backend_option(parser)
     parser.set_defaults(handler=run)
 
 
@@ -111,7 +134,12 @@ def run(args) -> int:
     """Run ``args.scenario`` into ``args.out``; returns the exit status."""
     from ..pipeline import run_to_directory
 
+    from ..sim.backend import set_default_backend
+    from ..sim.cache import enable_compilation_cache
+
+    enable_compilation_cache()            # before building: references and metrics compile JAX programs too
     config = load(args.scenario, overrides_of(args))
+    set_default_backend(args.backend)     # the study's simulate() calls use it
     progress = ProgressBar() if args.progress and not args.quiet else None
 
     def log(line: str) -> None:
@@ -129,6 +157,7 @@ def run(args) -> int:
             print(f"robotadapt run: error: run failed: {failure}", file=sys.stderr)
         print(f"robotadapt run: {len(summary.failures)} run(s) failed; see {args.out}/metrics.json", file=sys.stderr)
         return _exit.SIMULATION_FAILED
+    announce_backend(args.backend, args.quiet)
     if not args.quiet:
         print(f"wrote {len(summary.files)} files to {args.out} (metrics: {args.out}/metrics.json)")
         report = Path(args.out) / "report.html"

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ..errors import ConfigError
 from . import _exit
+from .run import add_backend_option, announce_backend
 
 SWEEP_EXTRA_MODULES = ("pandas", "pyarrow", "tqdm")
 """Modules of the ``sweep`` extra every sweep needs (Dask's ``distributed`` only with --workers/--scheduler)."""
@@ -70,6 +71,7 @@ def register(subparsers) -> None:
     parser.add_argument("--no-progress", dest="progress", action="store_false",
                         help="do not draw the progress bar on stderr")
     parser.add_argument("--quiet", action="store_true", help="print nothing on success")
+    add_backend_option(parser)
     parser.set_defaults(handler=handle)
 
 
@@ -138,7 +140,7 @@ def handle(args) -> int:
     try:
         with _client(args) as client:
             summary = run_sweep(spec, args.out, client=client, progress=update, retries=args.retries,
-                                max_runs=args.max_runs, restart=args.restart)
+                                max_runs=args.max_runs, restart=args.restart, backend=args.backend)
     except OSError as error:
         if error.filename is None or isinstance(error, ConnectionError):
             raise
@@ -152,6 +154,7 @@ def handle(args) -> int:
     for _, row in problems.iterrows():
         print(f"robotadapt sweep: run {int(row['run'])} ({row['controller']}, point {int(row['point'])}): "
               f"{row['status']}: {row['reason']}", file=sys.stderr)
+    announce_backend(args.backend, args.quiet)
     if not args.quiet:
         print(f"{summary.runs} runs ({summary.chunks_run} chunks run, {summary.chunks_skipped} already on disk) "
               f"in {summary.seconds:.1f} s -> {summary.out / 'sweep.parquet'}, {summary.out / 'sweep.csv'}")

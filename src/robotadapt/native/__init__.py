@@ -19,7 +19,7 @@ Public names
 ------------
 :func:`simulate`, :func:`simulate_batch` (the whole closed loop in C, one foreign call per run
 or per thread's share of a batch; :func:`simulate_structured` and :func:`batched` take the JAX
-path's compiled-call arguments, :func:`with_fallback` is the backend rule), :func:`compile`
+path's compiled-call arguments, :func:`with_fallback` is the backend rule, from :mod:`robotadapt.sim.backend`), :func:`compile`
 (:class:`NativeDynamics`), :class:`NativeFunction`, :func:`export_controller`,
 :func:`find_compiler`, :func:`has_compiler`, and the errors :class:`NativeUnavailable`
 (catch this one to fall back to JAX), :class:`CompilerNotFound`, :class:`UnsupportedOperation`.
@@ -31,7 +31,8 @@ from ._dynamics import NativeDynamics, compile  # noqa: A004
 from ._errors import CompilerNotFound, NativeUnavailable, UnsupportedOperation
 from ._export import ExportedController, export_controller, export_scenario_controller
 from ._function import NativeFunction
-from ._simulate import batched, default_threads, simulate, simulate_batch, simulate_structured, with_fallback
+from ..sim.backend import with_fallback
+from ._simulate import batched, default_threads, simulate, simulate_batch, simulate_structured
 
 __all__ = ["CompilerNotFound", "ExportedController", "NativeDynamics", "NativeFunction", "NativeUnavailable",
            "UnsupportedOperation", "batched", "cache_dir", "compile", "default_threads", "export_controller",

@@ -34,6 +34,7 @@ import numpy as np
 from ..control.base import Setpoint
 from ..sim import _loop
 from ..sim.scalarize import _Node, scalar_graph
+from . import _graphs
 from ._build import build, load
 from ._emit import HELPERS, count_operations, function_body, read_double
 from ._errors import UnsupportedOperation
@@ -118,6 +119,10 @@ class LoopProgram:
         Example (or abstract) first reference sample (:class:`_First`) and one sample's inputs
         (``robotadapt.sim._loop._Step``).
     substeps : int
+    cache_key : str, optional
+        The run structure's :func:`robotadapt.native._graphs.structure_key`: the traced and
+        emitted loop is read from the on-disk cache under it when there (``cached`` is then
+        true, and nothing is traced), and stored there otherwise (loops without noise draws).
 
     Raises
     ------
@@ -127,7 +132,28 @@ class LoopProgram:
         Without a working C compiler.
     """
 
-    def __init__(self, dynamic, static, first, x, substeps: int):
+    _LAYOUT = ("source", "step_operations", "n_dyn", "n_ref0", "n_carry", "n_x", "n_pre", "n_rec",
+               "carry_shape", "record_shape")
+
+    def __init__(self, dynamic, static, first, x, substeps: int, cache_key: str | None = None):
+        entry = None if cache_key is None else _graphs.load(cache_key)
+        if entry is not None:
+            self.__dict__.update({name: entry[name] for name in self._LAYOUT})
+            self.cached = True
+        else:
+            self._trace(dynamic, static, first, x, substeps)
+            self.cached = False
+            if cache_key is not None and not self.n_pre:
+                # Entries hold no JAX-evaluated part: a loop with noise draws is traced in every process.
+                _graphs.store(cache_key, {name: getattr(self, name) for name in self._LAYOUT})
+        library = load(str(build(self.source)))
+        self._run = library.ra_run
+        self._run.argtypes = (ctypes.c_long, ctypes.c_long) + (ctypes.c_void_p,) * 6
+        self._run.restype = None
+        self._draw = None
+
+    def _trace(self, dynamic, static, first, x, substeps):
+        """Trace the loop to its scalar graphs and emit the C source (the work the cache saves)."""
         dynamic, first, x = (_abstract(tree) for tree in (dynamic, first, x))
 
         def init(dynamic, first):
@@ -137,15 +163,11 @@ class LoopProgram:
             return _loop._step(eqx.combine(dynamic, static), substeps, carry, x)
 
         init_graph = scalar_graph(init, dynamic, first)
-        carry = init_graph.out_shape
+        carry = self.carry_shape = init_graph.out_shape
         step_graph = scalar_graph(step, dynamic, carry, x)
-        self._carry_leaves = jax.tree.leaves(carry)
-        self._carry_def = jax.tree.structure(carry)
-        record_shape = step_graph.out_shape[1]
-        self._record_leaves = jax.tree.leaves(record_shape)
-        self._record_def = jax.tree.structure(record_shape)
+        self.record_shape = step_graph.out_shape[1]
         n_dyn = len(jax.tree.leaves(dynamic))
-        n_carry = len(self._carry_leaves)
+        n_carry = len(jax.tree.leaves(carry))
 
         # init(dyn, ref0) -> carry
         exprs = {}
@@ -211,11 +233,6 @@ class LoopProgram:
             "}",
             "",
         ])
-        library = load(str(build(self.source)))
-        self._run = library.ra_run
-        self._run.argtypes = (ctypes.c_long, ctypes.c_long) + (ctypes.c_void_p,) * 6
-        self._run.restype = None
-        self._draw = None
 
     # -- inputs ------------------------------------------------------------------------------
 
@@ -297,17 +314,16 @@ class LoopProgram:
 
     def unflatten(self, carry, recs):
         """The final carry tree and the records tree (leading axes ``(runs,)`` and ``(runs, n)``)."""
-        def split(flat, leaves, treedef, lead):
+        def split(flat, shape, lead):
             out, position = [], 0
-            for leaf in leaves:
+            for leaf in jax.tree.leaves(shape):
                 size = math.prod(leaf.shape)
                 part = flat[..., position:position + size].reshape(lead + tuple(leaf.shape))
                 out.append(part if leaf.dtype == np.float64 else part.astype(leaf.dtype))
                 position += size
-            return jax.tree.unflatten(treedef, out)
+            return jax.tree.unflatten(jax.tree.structure(shape), out)
 
-        return (split(carry, self._carry_leaves, self._carry_def, carry.shape[:1]),
-                split(recs, self._record_leaves, self._record_def, recs.shape[:2]))
+        return split(carry, self.carry_shape, carry.shape[:1]), split(recs, self.record_shape, recs.shape[:2])
 
 
 def sample_steps(reference, keys=None):

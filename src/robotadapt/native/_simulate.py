@@ -21,10 +21,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..errors import ModelError
 from ..sim.result import SimulationResult
+from . import _graphs
 from ._program import LoopProgram, _First, sample_steps
-from ._errors import NativeUnavailable
+from ._errors import NativeUnavailable, UnsupportedOperation
 
 _sim = importlib.import_module("robotadapt.sim.simulate")
 _batch = importlib.import_module("robotadapt.sim.batch")
@@ -82,7 +82,9 @@ def _program(dynamic, static, splits, reference, sensor, substeps):
         if parts.noise is not None:
             x = eqx.tree_at(lambda s: s.key, x, jax.ShapeDtypeStruct(np.shape(per_run_key)[1:], per_run_key.dtype),
                             is_leaf=lambda v: v is None)
-        program = LoopProgram(parts_dynamic, parts_static, first, x, substeps)
+        disk_key = _graphs.structure_key(one_run, static.tree, splits, eqx.filter(sensor, eqx.is_array, inverse=True),
+                                         substeps, n)
+        program = LoopProgram(parts_dynamic, parts_static, first, x, substeps, cache_key=disk_key)
         if len(_PROGRAMS) > 64:
             _PROGRAMS.clear()
         _PROGRAMS[key] = program
@@ -110,6 +112,9 @@ def batched(dynamic, static, splits, reference, sensor, substeps, summary=None, 
         NumPy arrays with a leading run axis (``t`` and the desired signals shared), or the
         summaries.
     """
+    if isinstance(reference, _sim.OnlineAdmittance):
+        raise UnsupportedOperation("the native loop takes sampled references; a run with an online reference "
+                                   "(OnlineAdmittance) runs on the JAX backend: pass backend='jax'")
     program = _program(dynamic, static, splits, reference, sensor, substeps)
     leaves = jax.tree.leaves(dynamic)
     runs = np.shape(leaves[0])[0]
@@ -245,9 +250,10 @@ def simulate_batch(runs, reference, *, sensor=None, substeps: int = 4, summary=N
                    max_memory_gb: float | None = None, max_substeps: int | None = None, threads: int | None = None):
     """:func:`robotadapt.sim.simulate_batch` with every run's loop in C, the runs shared among threads.
 
-    Same arguments, validation and results (``layout`` is accepted for the signature's sake:
-    the native loop has one layout). ``threads`` (default: the CPUs this process may use)
-    threads each run their share of a block in one foreign call, the GIL released.
+    ``simulate_batch(..., backend="native")``: same arguments, validation and results
+    (``layout`` is the JAX program's: the native loop has one). ``threads`` (default: the CPUs
+    this process may use) threads each run their share of a block in one foreign call, the
+    GIL released.
 
     Examples
     --------
@@ -260,84 +266,7 @@ def simulate_batch(runs, reference, *, sensor=None, substeps: int = 4, summary=N
     >>> simulate_batch(runs, reference, threads=2).q.shape
     (3, 11, 2)
     """
-    runs = list(runs)
-    if not runs:
-        raise ModelError("simulate_batch needs at least one run, got none")
-    if layout not in ("scalar", "stacked"):
-        raise ModelError(f"layout must be 'scalar' or 'stacked', got {layout!r}")
-    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
-        raise ModelError(f"threads must be a positive integer, got {threads!r}")
-    substeps = _sim._substeps(substeps)
-    if batch_size is not None and int(batch_size) < len(runs):
-        raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
-    sensor = _sim.SensorOptions() if sensor is None else sensor
-    prepared = [_batch._prepare(run, reference, sensor) for run in runs]
-    _batch.check_run_size(np.shape(reference.t)[0], runs[0].plant.n_dof,
-                          runs[0].controller.model.parameters.shape[0], substeps,
-                          runs=1 if summary is not None else len(runs), memory_gb=max_memory_gb,
-                          substeps_limit=max_substeps)
-    first = prepared[0]
-    for index, item in enumerate(prepared[1:], start=1):
-        if item.key != first.key:
-            raise ModelError(
-                f"run {index} differs in structure from run 0 (models, law, options or geometry), so they cannot "
-                f"share one compiled program; group runs by robotadapt.sim.batch.structure_key and batch each group")
-    if block_size is not None and int(block_size) < 1:
-        raise ModelError(f"block_size must be a positive integer or None, got {block_size!r}")
-    # No padding: the C loop has no compiled batch length (batch_size only checked).
-    block = len(prepared) if block_size is None else int(block_size)
-    outputs = []
-    for start in range(0, len(prepared), block):
-        stacked = jax.tree.map(lambda *leaves: np.stack([np.asarray(leaf) for leaf in leaves]),
-                               *[item.dynamic for item in prepared[start:start + block]])
-        outputs.append(batched(stacked, first.static, first.splits, reference, sensor, substeps, summary,
-                               threads=threads))
-    if summary is None:
-        out = outputs[0] if len(outputs) == 1 else eqx.tree_at(
-            lambda r: [getattr(r, name) for name in _PER_RUN if getattr(r, name) is not None], outputs[0],
-            [np.concatenate([getattr(o, name) for o in outputs]) for name in _PER_RUN
-             if getattr(outputs[0], name) is not None])
-        if check:
-            out.raise_for_status()
-        return out
-    return jax.tree.map(lambda *leaves: np.concatenate(leaves) if isinstance(leaves[0], np.ndarray) else leaves[0],
-                        *outputs)
-
-
-def with_fallback(native, fallback, *args, report=None, **kwargs):
-    """``native(*args, **kwargs)``, or ``fallback(...)`` when the native backend cannot serve the call.
-
-    The rule of the backend choice: native where a C compiler is found and the loop's graph
-    translates to C; otherwise the JAX path, with one line saying why (the
-    :class:`NativeUnavailable` message: no compiler, or which operation has no translation).
-
-    Parameters
-    ----------
-    native, fallback : callable
-        E.g. :func:`simulate` and :func:`robotadapt.sim.simulate`, called with the same arguments.
-    report : callable, optional
-        Receives the one-line reason (default: :func:`warnings.warn`).
-
-    Returns
-    -------
-    The result of whichever ran.
-
-    Examples
-    --------
-    >>> lines = []
-    >>> def refuse(x):
-    ...     raise NativeUnavailable("no C compiler found")
-    >>> with_fallback(refuse, lambda x: x + 1, 1, report=lines.append), lines
-    (2, ['robotadapt: using the JAX backend: no C compiler found'])
-    """
-    try:
-        return native(*args, **kwargs)
-    except NativeUnavailable as error:
-        line = f"robotadapt: using the JAX backend: {error}"
-        if report is None:
-            import warnings
-
-            warnings.warn(line, stacklevel=2)
-        else:
-            report(line)
-    return fallback(*args, **kwargs)
+    return _batch.simulate_batch(runs, reference, sensor=sensor, substeps=substeps, summary=summary,
+                                 batch_size=batch_size, check=check, layout=layout, block_size=block_size,
+                                 max_memory_gb=max_memory_gb, max_substeps=max_substeps, backend="native",
+                                 threads=threads)

@@ -30,6 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ModelError
+from .backend import choose_backend
 from .cache import enable_compilation_cache
 from ..limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
@@ -169,6 +170,10 @@ def _batched(dynamic, static, splits, reference, sensor, substeps, summary, copy
     return jax.vmap(one)(dynamic)
 
 
+_SHARED = np.zeros(0)
+"""Placeholder of a block's shared signals (``t`` and the desired ones) until they are set once."""
+
+
 BLOCK_SIZE = 1024
 """Default most runs per compiled call of :func:`simulate_batch`. Measured on the thesis run
 (docs/performance.md): the cost per run and sample is flat up to about 1 000 runs and grows
@@ -178,7 +183,7 @@ beyond (2x at 10 000), when a block's state no longer fits the caches."""
 def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int = 4,
                    summary: Callable | None = None, batch_size: int | None = None, check: bool = False,
                    layout: str = "scalar", block_size: int | None = BLOCK_SIZE, max_memory_gb: float | None = None,
-                   max_substeps: int | None = None):
+                   max_substeps: int | None = None, backend: str | None = None, threads: int | None = None):
     """Simulate runs that differ only in numbers as one vectorised program.
 
     Parameters
@@ -210,6 +215,15 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     max_memory_gb, max_substeps : optional
         Resource limits (:mod:`robotadapt.limits`), checked before compiling: the time
         series of all runs (without ``summary``) and ``substeps``.
+    backend : {None, "native", "jax"}
+        Where the runs go (:mod:`robotadapt.sim.backend`): ``"native"``, every run's loop in C,
+        the runs of a block shared among ``threads`` threads (no padding: ``batch_size`` is
+        only checked; ``layout`` is the JAX program's); ``"jax"``, one ``vmap``-ed program per
+        block. ``None`` (default): native where a C compiler is found, JAX otherwise; online
+        references always run on JAX.
+    threads : int, optional
+        Threads of a native batch (default: the CPUs this process may use,
+        :func:`robotadapt.native.default_threads`); ignored by JAX.
 
     Returns
     -------
@@ -239,6 +253,11 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     runs = list(runs)
     if not runs:
         raise ModelError("simulate_batch needs at least one run, got none")
+    if layout not in ("scalar", "stacked"):
+        raise ModelError(f"layout must be 'scalar' or 'stacked', got {layout!r}")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ModelError(f"threads must be a positive integer, got {threads!r}")
+    name, _ = choose_backend(backend)
     substeps = _sim._substeps(substeps)
     if batch_size is not None and int(batch_size) < len(runs):
         raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
@@ -259,18 +278,48 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     if block_size is not None and int(block_size) < 1:
         raise ModelError(f"block_size must be a positive integer or None, got {block_size!r}")
     count = len(prepared)
-    total = batch_size or count
-    block = total if block_size is None else min(total, int(block_size))
-    padded = prepared + [first] * (-(-total // block) * block - count)
+    if backend is None and online:
+        name = "jax"       # what only the JAX path serves
+    if name == "native" and online:
+        from ..native._errors import UnsupportedOperation
+
+        raise UnsupportedOperation("the native loop takes sampled references; a batch with an online reference "
+                                   "(OnlineAdmittance) runs on the JAX backend: pass backend='jax'")
     enable_compilation_cache()
-    outputs = []
-    for start in range(0, len(padded), block):
-        # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
-        stacked = jax.tree.map(lambda *leaves: jnp.asarray(np.stack([np.asarray(leaf) for leaf in leaves])),
-                               *[item.dynamic for item in padded[start:start + block]])
-        out = _batched(stacked, first.static, first.splits, None if online else reference, sensor, substeps, summary,
-                       BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
-        outputs.append(jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out))
+
+    def run_jax(stacked):
+        out = _batched(jax.tree.map(jnp.asarray, stacked), first.static, first.splits, None if online else reference,
+                       sensor, substeps, summary, BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
+        return jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out)
+
+    def run_native(stacked):
+        from ..native._simulate import batched
+
+        return batched(stacked, first.static, first.splits, reference, sensor, substeps, summary, threads=threads)
+
+    def blocks(run_block, total):
+        size = total if block_size is None else min(total, int(block_size))
+        padded = prepared + [first] * (-(-total // size) * size - count)
+        outputs = []
+        for start in range(0, len(padded), size):
+            # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
+            stacked = jax.tree.map(lambda *leaves: np.stack([np.asarray(leaf) for leaf in leaves]),
+                                   *[item.dynamic for item in padded[start:start + size]])
+            out = run_block(stacked)
+            if summary is None and not online:
+                # The shared signals are set from the reference below (vmap batches them; C does not).
+                out = eqx.tree_at(lambda r: (r.t, r.q_desired, r.qd_desired, r.qdd_desired), out, (_SHARED,) * 4)
+            outputs.append(out)
+        return outputs
+
+    if name == "jax":
+        outputs = blocks(run_jax, batch_size or count)
+    elif backend is not None:
+        outputs = blocks(run_native, count)        # the C loop has no compiled batch length: no padding
+    else:   # the default: a NativeUnavailable comes while building the program, before any run
+        from .backend import with_fallback
+
+        outputs = with_fallback(lambda: blocks(run_native, count), lambda: blocks(run_jax, batch_size or count))
     out = jax.tree.map(lambda *leaves: np.concatenate(leaves)[:count] if isinstance(leaves[0], np.ndarray)
                        else leaves[0], *outputs)
     if summary is None:

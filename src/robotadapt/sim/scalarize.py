@@ -37,6 +37,7 @@ only the speed differs.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -171,13 +172,16 @@ class _Graph:
     ``one`` is the input node of the run-time ``1.0`` that materialisations divide by.
     """
 
-    def __init__(self, one, expand_scatters=False):
+    def __init__(self, one, expand_scatters=False, rewrite_trigonometry=False):
         self.merged = {}
         self.one = one
-        # Scatters with known indices become scalar operations only for code generators
-        # (scalar_graph): the JAX path keeps XLA's scatter, so its programs (and every
-        # metric) stay bit for bit what they were.
+        # Scatters with known indices become scalar operations, and sines and cosines of
+        # angles made by atan2/acos are rewritten algebraically (_sin_cos), only for code
+        # generators (scalar_graph): the JAX path keeps XLA's scatter and libm's round trips,
+        # so its programs (and every metric) stay bit for bit what they were.
         self.expand_scatters = expand_scatters
+        self.rewrite_trigonometry = rewrite_trigonometry
+        self._trigonometry = {}
 
     def store(self, x):
         """``x`` materialised: ``x / one`` for a floating-point value that is not an input or known."""
@@ -185,7 +189,7 @@ class _Graph:
             return x
         if x.primitive is jax.lax.div_p and x.args[1] is self.one:
             return x
-        return self.op(jax.lax.div_p, {}, (x, self.one), x.dtype)
+        return _op(self, "div", (x, self.one), x.dtype)
 
     def _arg_key(self, a):
         return ("n", id(a)) if isinstance(a, _Node) else ("c", a.dtype.str, a.tobytes())
@@ -198,6 +202,10 @@ class _Graph:
         folded = self._simplify(name, params, scalars, dtype)
         if folded is not None:
             return folded
+        if self.rewrite_trigonometry and name in ("sin", "cos") and _is_floating(dtype):
+            pair = self._sin_cos(scalars[0], 4)
+            if pair is not None:
+                return pair[0] if name == "sin" else pair[1]
         params_key = _params_key(params)
         key = None
         if params_key is not None:
@@ -209,6 +217,71 @@ class _Graph:
         if key is not None:
             self.merged[key] = node
         return node
+
+    def _sin_cos(self, angle, depth):
+        """``(sin(angle), cos(angle))`` without evaluating ``angle`` when it is made of angles of known sines.
+
+        Generic rewrites of transcendental round trips (for code generators; equal to the
+        direct evaluation to rounding, ``tests/test_native.py``):
+
+        * ``atan2(y, x)``: ``y / r`` and ``x / r`` with ``r = sqrt(x*x + y*y)``, computed on ``x``
+          and ``y`` divided by ``max(|x|, |y|)`` (no under- or overflow; ``y`` and ``1`` at
+          ``x = y = 0``, where ``atan2(+-0, +0) = +-0``; ``atan2(+-0, -0) = +-pi`` gives ``cos = 1``
+          instead of ``-1``, and infinite ``x`` or ``y`` give NaN: both only on a state that is
+          already degenerate or non-finite);
+        * ``acos(u)``: ``sqrt((1 - u) * (1 + u))`` and ``u`` (NaN for ``|u| > 1``, as ``acos``);
+        * ``-a``, ``a + b``, ``a - b`` and known angles: the symmetry and the addition theorems.
+
+        ``None`` when ``angle`` is of another form: it is then evaluated by ``sin``/``cos``.
+        """
+        if _is_known(angle):
+            value = np.asarray(angle, dtype=float)[()]
+            return _known(np.sin(value), angle.dtype), _known(np.cos(value), angle.dtype)
+        if not isinstance(angle, _Node) or angle.kind != "op" or depth == 0:
+            return None
+        key = id(angle)
+        if key in self._trigonometry:
+            return self._trigonometry[key][1]
+        pair = self._sin_cos_of(angle, depth)
+        self._trigonometry[key] = (angle, pair)     # the angle is kept alive: its id stays its own
+        return pair
+
+    def _sin_cos_of(self, angle, depth):
+        name, args, dtype = angle.primitive.name, angle.args, angle.dtype
+        one = _known(1.0, dtype)
+        if name == "atan2":
+            y, x = args
+            # Scaled by the larger magnitude m first, so that x*x + y*y neither under- nor overflows.
+            m = _op(self, "max", (_op(self, "abs", (x,), dtype), _op(self, "abs", (y,), dtype)), dtype)
+            xs, ys = _op(self, "div", (x, m), dtype), _op(self, "div", (y, m), dtype)
+            r = _op(self, "sqrt", (_op(self, "add", (_op(self, "mul", (xs, xs), dtype),
+                                                     _op(self, "mul", (ys, ys), dtype)), dtype),), dtype)
+            at_zero = self.op(jax.lax.eq_p, {}, (m, _known(0.0, dtype)), np.dtype(bool))
+            sin = self.op(jax.lax.select_n_p, {}, (at_zero, _op(self, "div", (ys, r), dtype), y), dtype)
+            cos = self.op(jax.lax.select_n_p, {}, (at_zero, _op(self, "div", (xs, r), dtype), one), dtype)
+            return sin, cos
+        if name == "acos":
+            (u,) = args
+            root = _op(self, "sqrt", (_op(self, "mul", (_op(self, "sub", (one, u), dtype),
+                                                        _op(self, "add", (one, u), dtype)), dtype),), dtype)
+            # u itself, made NaN where acos is (|u| > 1) by adding root - root (0, or NaN).
+            return root, _op(self, "add", (u, _op(self, "sub", (root, root), dtype)), dtype)
+        negated = name == "neg" or (name == "mul" and any(_is_known(a) and a == -1 for a in args))
+        if negated:
+            inner = self._sin_cos(args[0] if name == "neg" or not _is_known(args[0]) else args[1], depth - 1)
+            return None if inner is None else (_op(self, "neg", (inner[0],), dtype), inner[1])
+        if name in ("add", "add_any", "sub"):
+            a, b = (self._sin_cos(x, depth - 1) for x in args)
+            if a is None or b is None:
+                return None
+            (sa, ca), (sb, cb) = a, b
+            mul = lambda u, v: _op(self, "mul", (u, v), dtype)     # noqa: E731
+            if name == "sub":
+                return (_op(self, "sub", (mul(sa, cb), mul(ca, sb)), dtype),
+                        _op(self, "add", (mul(ca, cb), mul(sa, sb)), dtype))
+            return (_op(self, "add", (mul(sa, cb), mul(ca, sb)), dtype),
+                    _op(self, "sub", (mul(ca, cb), mul(sa, sb)), dtype))
+        return None
 
     @staticmethod
     def _fold(primitive, params, scalars, dtype):
@@ -235,7 +308,7 @@ class _Graph:
                 if kb and b == 0:
                     return a
                 if ka and a == 0:
-                    return self.op(jax.lax.neg_p, {}, (b,), dtype)
+                    return _op(self, "neg", (b,), dtype)
             elif name == "mul":
                 if (ka and a == 0) or (kb and b == 0):
                     return _known(0, dtype)
@@ -266,12 +339,37 @@ class _Graph:
 # Interpretation of a jaxpr on object arrays of scalars
 
 
+_UNARY = frozenset({"abs", "neg", "sqrt", "sin", "cos"})
+
+
+@functools.lru_cache(maxsize=None)
+def _default_params(name: str):
+    """The parameters JAX's own ``jax.lax.<name>`` binds its primitive with (e.g. ``mul``'s ``out_dtype``).
+
+    The operations the scalarizer creates itself (the products and sums of a contraction, a
+    reduction's combine, a scatter's update) carry them, so that JAX's transformations of the
+    emitted program (the transpose rules of reverse-mode ``jax.grad``) find every parameter
+    they expect. Operations without a ``jax.lax`` function of that name (the bitwise ``and``/``or``
+    of boolean reductions) take none. The dict is shared: never modify it.
+    """
+    function = getattr(jax.lax, name, None)
+    if function is None:
+        return {}
+    closed = jax.make_jaxpr(function)(*([np.float64(1.0)] * (1 if name in _UNARY else 2)))
+    return dict(closed.jaxpr.eqns[0].params)
+
+
+def _op(graph, name, scalars, dtype):
+    """``graph.op`` of ``jax.lax.<name>`` with JAX's own parameters for it (:func:`_default_params`)."""
+    return graph.op(getattr(jax.lax, name + "_p"), _default_params(name), scalars, dtype)
+
+
 def _sum(graph, terms, dtype):
     total = None
     for term in terms:
         if _is_known(term) and term == 0:
             continue
-        total = term if total is None else graph.op(jax.lax.add_p, {}, (total, term), dtype)
+        total = term if total is None else _op(graph, "add", (total, term), dtype)
     return _known(0, dtype) if total is None else total
 
 
@@ -300,7 +398,7 @@ def _dot_general(graph, eqn, lhs, rhs):
         for ai in np.ndindex(*a_free):
             for ci in np.ndindex(*b_free):
                 x, y = a[bi + ai], b[bi + ci]
-                items.append(_sum(graph, [graph.op(jax.lax.mul_p, {}, (x[j], y[j]), dtype) for j in range(k)], dtype))
+                items.append(_sum(graph, [_op(graph, "mul", (x[j], y[j]), dtype) for j in range(k)], dtype))
     return [_from_list(items, batch + a_free + b_free)]
 
 
@@ -311,7 +409,7 @@ def _reduce(graph, eqn, operand):
     moved = np.transpose(operand, keep + list(axes))
     out_shape = moved.shape[:len(keep)]
     moved = moved.reshape(out_shape + (-1,))
-    combine = getattr(jax.lax, _REDUCTIONS[eqn.primitive.name] + "_p")
+    combine = _REDUCTIONS[eqn.primitive.name]
     results = []
     for index in np.ndindex(*out_shape):
         items = list(moved[index])
@@ -320,7 +418,7 @@ def _reduce(graph, eqn, operand):
             continue
         value = items[0]
         for item in items[1:]:
-            value = graph.op(combine, {}, (value, item), dtype)
+            value = _op(graph, combine, (value, item), dtype)
         results.append(value)
     return [_from_list(results, out_shape)]
 
@@ -390,7 +488,7 @@ def _scatter(graph, eqn, operand, indices, updates):
         target = tuple(target)
         value = updates[update_index]
         if combine is not None:
-            value = graph.op(getattr(jax.lax, combine + "_p"), {}, (out[target], value), dtype)
+            value = _op(graph, combine, (out[target], value), dtype)
         out[target] = value
     return [out]
 
@@ -824,7 +922,7 @@ def scalar_graph(fn: Callable, *example_args) -> ScalarGraph:
     in_tree = jax.tree.structure(example_args)
     out_tree = jax.tree.structure(out_shape)
     one = _Node("input", np.dtype(float))
-    graph = _Graph(one, expand_scatters=True)
+    graph = _Graph(one, expand_scatters=True, rewrite_trigonometry=True)
     inputs = [_from_list([_Node("input", v.aval.dtype) for _ in range(math.prod(v.aval.shape))], v.aval.shape)
               for v in closed.jaxpr.invars]
     outputs = _interpret(graph, closed.jaxpr, closed.consts, inputs)

@@ -36,6 +36,7 @@ from ._structure import (  # noqa: F401 -- re-exported: sim.batch and the tests 
     split_parts,
     split_structure,
 )
+from .backend import choose_backend
 from .cache import enable_compilation_cache
 from .events import MeasurementNoise, ParameterSchedule
 from ..limits import check_run_size
@@ -233,12 +234,18 @@ def _torque_limit(value, n):
     return _per_coordinate(array, n)
 
 
+_UNBOUNDED: dict = {}
+
+
 def _workspace(value, reference, plant):
     """A :class:`Workspace` of shape ``(n,)`` bounds from ``None``, a ``(lower, upper)`` pair or a Workspace."""
     n = plant.n_dof
     if value is None:
-        value = Workspace.unbounded()
-    elif not isinstance(value, Workspace):
+        # No workspace: every run of a batch gets the same (immutable) unbounded box, built once.
+        if n not in _UNBOUNDED:
+            _UNBOUNDED[n] = Workspace(_per_coordinate(-np.inf, n), _per_coordinate(np.inf, n), True)
+        return _UNBOUNDED[n]
+    if not isinstance(value, Workspace):
         if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
             raise ModelError(f"workspace must be a Workspace or a (lower, upper) pair of bounds, got {value!r}")
         value = Workspace(*value)
@@ -366,7 +373,7 @@ def check_size(arguments, substeps, *, runs=1, max_memory_gb=None, max_substeps=
 def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
              substeps: int = 4, divergence_bound: float = 1e6, seed: int = 0, check: bool = True,
              workspace=None, max_memory_gb: float | None = None, max_substeps: int | None = None,
-             backend: str = "jax"):
+             backend: str | None = None):
     """Simulate a plant under a controller tracking a reference.
 
     Parameters
@@ -409,10 +416,13 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
         Resource limits checked before compiling (:mod:`robotadapt.limits`; defaults
         ``$ROBOTADAPT_MAX_MEMORY_GB`` or 8 GB of recorded time series,
         ``$ROBOTADAPT_MAX_SUBSTEPS`` or 1000).
-    backend : {"jax", "native"}
-        Where the loop runs (:data:`robotadapt.registry.BACKENDS`): the compiled JAX scan
-        (default; differentiable), or the same loop emitted as C and run in one foreign call
-        (:mod:`robotadapt.native`; equal to the JAX path to rounding, ``tests/test_native.py``).
+    backend : {None, "native", "jax"}
+        Where the loop runs (:data:`robotadapt.registry.BACKENDS`): the same loop emitted as C
+        and run in one foreign call (:mod:`robotadapt.native`; NumPy results), or the compiled
+        JAX scan (JAX results; differentiable). Equal to rounding (<= 1e-12 relative,
+        ``tests/test_native.py``). ``None`` (default): :func:`robotadapt.sim.backend.choose_backend`
+        (native where a C compiler is found); traced inputs (``jax.grad``, ``jit``) always run
+        on JAX, and a run the native loop cannot serve falls back to JAX with a warning.
 
     Returns
     -------
@@ -452,13 +462,22 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     True
     """
     substeps = _substeps(substeps)
-    run_structured = BACKENDS.load(backend)  # an unknown name is a ConfigError listing the known ones
+    name, _ = choose_backend(backend)   # an unknown name is a ConfigError listing the known ones
+    if backend is None and (isinstance(reference, OnlineAdmittance) or not _concrete(
+            (plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, seed, workspace))):
+        name = "jax"                    # traced inputs (the backend that transforms) and online references
     arguments = prepare(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
                         torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed, workspace=workspace)
     check_size(arguments, substeps, max_memory_gb=max_memory_gb, max_substeps=max_substeps)
     enable_compilation_cache()
     plant_rest, controller_rest, splits = split_parts(arguments[0], arguments[1])
-    result = run_structured(plant_rest, controller_rest, splits, *arguments[2:], substeps)
+    loop_arguments = (plant_rest, controller_rest, splits, *arguments[2:], substeps)
+    if name == "jax" or backend is not None:
+        result = BACKENDS.load(name)(*loop_arguments)
+    else:
+        from .backend import with_fallback
+
+        result = with_fallback(BACKENDS.load(name), BACKENDS.load("jax"), *loop_arguments)
     if check:
         result.raise_for_status()
         if isinstance(reference, OnlineAdmittance):

@@ -52,7 +52,10 @@ from .._io import atomic_path, write_text_atomic
 from ..config import apply_overrides, locate, parse
 from ..config.loading import expand
 from ..errors import ConfigError, RobotadaptError
+from ..native._errors import NativeUnavailable
+from ..sim.backend import choose_backend
 from ..sim.batch import Run, simulate_batch, structure_key
+from ..sim.cache import enable_compilation_cache
 from ..sim.result import STATUS_MESSAGES
 from ..study.metrics import RunMetrics, metrics_for
 from .spec import SweepSpec, expand_overrides, resolve_keys
@@ -83,7 +86,9 @@ class SweepPlan:
     scenario's data after ``base`` inheritance (before ``sweep.set``), read once by
     :func:`plan_sweep`, so every run sees the same base whatever happens to its file;
     ``fingerprint`` what the manifest digest covers, part by part (base content, ``sweep.set``,
-    axes, options, robotadapt version; see :attr:`digest`).
+    axes, options, robotadapt version; see :attr:`digest`); ``backend`` where the batches run
+    (:func:`robotadapt.sim.batch.simulate_batch`'s ``backend``; ``None``, each worker's default).
+    The backend is not in the digest: both give the same rows to rounding (<= 1e-12 relative).
     """
 
     spec: SweepSpec
@@ -95,6 +100,7 @@ class SweepPlan:
     fixed: dict = field(default_factory=dict)
     targets: dict = field(default_factory=dict)
     extra: Callable | None = None
+    backend: str | None = None
 
     @property
     def run_count(self) -> int:
@@ -179,7 +185,8 @@ def max_runs_limit(max_runs: int | None = None) -> int:
     return max_runs
 
 
-def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None, extra: Callable | None = None) -> SweepPlan:
+def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None, extra: Callable | None = None,
+               backend: str | None = None) -> SweepPlan:
     """Resolve the controllers and the keys, check the axis keys and the size, and plan the points (lazily).
 
     Parameters
@@ -192,11 +199,14 @@ def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None, extra: Callable 
         dataclass) called as ``summary(result, plant, schedule)`` inside the batch like
         :class:`RunMetrics`; its dict of scalars adds columns to every row (the tuner's
         objective, :mod:`robotadapt.tune`). Its ``repr`` is part of the digest.
+    backend : {None, "native", "jax"}
+        Where every chunk's batches run (:mod:`robotadapt.sim.backend`; ``None``: native where
+        the worker finds a C compiler, JAX otherwise).
 
     Raises
     ------
     ConfigError
-        If the base scenario (with ``sweep.set``) is invalid, is a suite or a model comparison,
+        For an unknown backend. If the base scenario (with ``sweep.set``) is invalid, is a suite or a model comparison,
         or lacks a selected controller; if an axis key does not fit the base scenario; if the
         sweep has more than ``max_runs`` runs.
 
@@ -210,6 +220,8 @@ def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None, extra: Callable 
     (3, {'events[0].mass': 225.0})
     """
     limit = max_runs_limit(max_runs)
+    if backend is not None:
+        choose_backend(backend)     # an unknown name: a ConfigError listing the known ones
     path, label = locate(spec.base)
     data = expand(path, label)
     try:
@@ -246,7 +258,7 @@ def plan_sweep(spec: SweepSpec, *, max_runs: int | None = None, extra: Callable 
         _check_axis_key(spec, axis, data, label, fixed, targets)
     return SweepPlan(spec, spec.lazy_points(), tuple(selected), base=data, base_label=label,
                      fingerprint=_fingerprint(spec, data, tuple(selected), extra), fixed=fixed, targets=targets,
-                     extra=extra)
+                     extra=extra, backend=backend)
 
 
 def _resolved(overrides: dict, data: dict, scenario) -> dict:
@@ -395,6 +407,7 @@ def run_chunk(plan: SweepPlan, chunk: int) -> ChunkOutput:
     chunk still complete.
     """
     started = time.perf_counter()
+    enable_compilation_cache()      # before building: a worker's references compile JAX programs too
     rows, groups = {}, {}
     for run in plan.runs_of(chunk):
         row = _base_row(plan, chunk, run)
@@ -423,7 +436,9 @@ def _simulate_group(plan, members, rows, series):
     wanted = summary if series is None else _WithSeries(summary)
     try:
         out = simulate_batch(runs, reference, sensor=sensor, substeps=substeps, summary=wanted,
-                             batch_size=plan.spec.chunk_size)
+                             batch_size=plan.spec.chunk_size, backend=plan.backend)
+    except NativeUnavailable:
+        raise       # not a bad value of a run: the backend asked for cannot serve this sweep
     except ROW_ERRORS as error:
         if len(members) == 1:
             rows[members[0][0]] = _invalid(rows[members[0][0]], error)
@@ -648,7 +663,7 @@ class SweepSummary:
 
 def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int], None] | None = None,
               retries: int = 3, max_runs: int | None = None, restart: bool = False,
-              extra: Callable | None = None) -> SweepSummary:
+              extra: Callable | None = None, backend: str | None = None) -> SweepSummary:
     """Run a sweep into ``out`` (resuming what a previous run of the same sweep left), locally or on Dask.
 
     Parameters
@@ -670,6 +685,8 @@ def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int
         series) and run everything; without it a different sweep's results make this an error.
     extra : callable, optional
         More columns computed inside the batch (:func:`plan_sweep`).
+    backend : {None, "native", "jax"}
+        Where the batches run (:func:`plan_sweep`).
 
     Returns
     -------
@@ -690,7 +707,7 @@ def run_sweep(spec: SweepSpec, out, *, client=None, progress: Callable[[int, int
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: the sweep's output directory is a file; give a directory (new or a sweep's)")
-    plan = plan_sweep(spec, max_runs=max_runs, extra=extra)
+    plan = plan_sweep(spec, max_runs=max_runs, extra=extra, backend=backend)
     out.mkdir(parents=True, exist_ok=True)
     _check_manifest(out, plan, restart)
     pending, notes = inspect_parts(out, plan)
