@@ -120,7 +120,28 @@ def test_true_payload_change_is_the_event_mass_less_the_hand(base_file):
     assert change == pytest.approx(60.0 - (hand if isinstance(hand, float) else 10.0))
 
 
-@pytest.mark.slow  # compiles the differentiated run (about a minute on 2 cores)
+@pytest.mark.slow  # the quick variant: about 70 s on the shared 2-core machine (load 8), mostly tracing
+def test_gradient_equals_central_differences_on_a_short_simple_plant_run(tmp_path):
+    # The quick variant: the RP plant (no constraint to differentiate through), 40 samples, the
+    # stacked layout (the quickest to compile), two free numbers; the oracle is the same.
+    text = (BASE.replace('model = "sam-complex"', 'model = "sam-simple"', 1).replace("duration = 0.3", "duration = 0.04")
+            .replace("time = 0.15", "time = 0.02").replace("payload_window = 0.05", "payload_window = 0.01"))
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    data = expand(*locate(str(path)))
+    space = Space("adaptive", (Free("adaptation.gamma[m2+m3]", 1e4, 1e7), Free("adaptation.psi", 1.0, 8.0)))
+    factory = ObjectiveFactory(error_scale=1e-4, baseline_roughness=(5.0, 5.0), payload_change=50.0,
+                               payload_tolerance=0.1, roughness_factor=3.0, bound_limit=0.05)
+    u = np.array([0.55, 0.6])
+    evaluator = Evaluator(data, "short", space, factory, space.values(u), layout="stacked")
+    value, grad, metrics = evaluator(u)
+    assert np.isfinite(value) and metrics["status"] == 0 and np.all(grad != 0)
+    h = 1e-5
+    differences = [(evaluator(u + h * e)[0] - evaluator(u - h * e)[0]) / (2 * h) for e in np.eye(2)]
+    np.testing.assert_allclose(grad, differences, rtol=1e-5, atol=1e-6 * np.max(np.abs(grad)))
+
+
+@pytest.mark.slow  # compiles the differentiated run of the scalar layout (a few minutes on 2 cores)
 def test_gradient_equals_central_differences(base_file):
     data = expand(*locate(str(base_file)))
     space = Space("adaptive", (Free("adaptation.gamma[m2+m3]", 1e4, 1e7), Free("adaptation.gamma[theta_g]", 1e3, 1e6),
@@ -161,11 +182,16 @@ def test_tune_writes_a_best_point_that_run_reproduces(base_file, tmp_path):
                        "--free", "adaptation.psi=1:8", "--roughness-factor", "50", "--payload-tolerance", "100",
                        "--bound-limit", "1", "--no-progress", "--quiet"])
     assert status == 0
-    for name in ("points.parquet", "points.csv", "best.toml", "tune.json", "pareto.png", "timeseries.png"):
+    for name in ("points.parquet", "points.csv", "best.toml", "tune.json", "search.json", "pareto.png",
+                 "timeseries.png"):
         assert (out / name).is_file(), name
     table = pd.read_parquet(out / "points.parquet")
     assert set(table["stage"]) >= {"global", "default", "local"} and (table["stage"] == "global").sum() == 8
     best = json.loads((out / "tune.json").read_text())["best"]
+    assert best["stage"] == "rounded"       # the reported point is the rounded one best.toml carries
+    record = json.loads((out / "search.json").read_text())
+    assert record["best_feasible"]["metrics"]["max_cartesian_error_m"] == best["max_cartesian_error_m"]
+    assert record["evaluated"] == len(table) and record["command"].startswith("robotadapt tune ")
     # Oracle: `robotadapt run` of best.toml, through the loader, the runner and the single-run simulator.
     assert cli.main(["run", str(out / "best.toml"), "--out", str(tmp_path / "run"), "--no-report", "--no-progress",
                      "--quiet"]) == 0

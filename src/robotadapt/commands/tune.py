@@ -10,9 +10,10 @@ times computed torque's, a bounded fraction of the run with an estimate at a bou
 inside its workspace and no divergence (docs/tuning.md).
 Into ``DIR`` go ``global/`` (the sweep), ``local/``, ``points.parquet``/``points.csv`` (every
 point), ``best.toml`` (run it with ``robotadapt run DIR/best.toml``), ``tune.json``,
-``pareto.png`` and ``timeseries.png``. Started again with the same ``--out``, an interrupted
-tune resumes. Exit status: 0 with a feasible point, 1 when no point met the constraints, 2 for
-bad input, 3 for an internal error, 130 when interrupted.
+``search.json`` (the search record), ``pareto.png`` and ``timeseries.png``. Started again
+with the same ``--out``, an interrupted tune resumes. Exit status: 0 with a feasible point,
+1 when no point met the constraints, 2 for bad input, 3 for an internal error, 130 when
+interrupted.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import sys
 
 from ..errors import ConfigError
 from . import _exit
+from .run import add_backend_option, announce_backend
 from .sweep import _client, _count, require_sweep_extra
 
 
@@ -61,6 +63,7 @@ def register(subparsers) -> None:
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_count(1), metavar="N", help="run the global stage on a local Dask cluster")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run the global stage on an existing Dask cluster")
+    add_backend_option(parser)   # the baseline and the global stage's runs; the gradient stage differentiates JAX
     parser.add_argument("--restart", action="store_true", help="discard a different earlier tune in --out")
     parser.add_argument("--no-figures", dest="figures", action="store_false", help="skip the figures")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
@@ -117,10 +120,12 @@ def handle(args) -> int:
     try:
         with _client(args) as client:
             result = tune(args.scenario, controller, args.out, fixed=fixed, constraints=Constraints(**constraints),
-                          client=client, progress=bar, restart=args.restart, figures=args.figures, **options)
+                          client=client, progress=bar, restart=args.restart, figures=args.figures,
+                          backend=args.backend, **options)
     finally:
         if bar is not None:
             bar.close()
+    announce_backend(args.backend, args.quiet)
     if not args.quiet:
         _print(result)
     return _exit.OK if result.best is not None else _exit.SIMULATION_FAILED

@@ -11,25 +11,34 @@
    (:class:`Objective`).
 3. **Local stage** (:mod:`robotadapt.tune._local`): from the best feasible global points,
    L-BFGS-B on a smooth surrogate (soft maximum of the error plus squared constraint excesses)
-   whose gradient with respect to the log of the free numbers comes from JAX autodiff
-   through the whole simulated run.
+   whose gradient with respect to the log of the free numbers comes from forward-mode JAX
+   autodiff through the whole simulated run (on the simulator's scalar layout).
 4. **Outputs**: ``points.parquet``/``.csv`` (every evaluated point, the sweep's columns),
    ``best.toml`` (a scenario file: ``base`` plus ``[overrides]``), ``tune.json``,
-   ``pareto.png`` and ``timeseries.png``.
+   ``search.json`` (the search record, :mod:`robotadapt.tune._record`), ``pareto.png`` and
+   ``timeseries.png``.
 
 Public names: :func:`tune`, :class:`TuneResult`, :class:`Constraints`, :class:`Space`,
 :class:`Free`, :func:`parse_free`, :func:`default_space`, :class:`Objective`,
-:class:`Evaluator`, :func:`load_tune_file`, :func:`robotadapt.config.read_override_file` (reads ``best.toml``).
+:class:`Evaluator`, :func:`load_tune_file`, :func:`shipped_search` (the shipped search records),
+:func:`robotadapt.config.read_override_file` (reads ``best.toml``).
+
+The names are imported on first use (:func:`robotadapt._lazy.lazy_namespace`): importing the
+package, or reading a search record with :func:`shipped_search`, does not import JAX.
 """
 
-from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
-from ._file import load_tune_file
-from ._local import Evaluator, refine
-from ._objective import Objective, ObjectiveFactory, true_payload_change
-from ._space import Free, Space, default_space, parse_free
-from ._tune import DEFAULT_BUDGET, Constraints, TuneResult, tune
+from .._lazy import lazy_namespace
 
-__all__ = [
-    "DEFAULT_BUDGET", "Constraints", "Evaluator", "Free", "Objective", "ObjectiveFactory", "Space", "TuneResult",
-    "default_space", "load_tune_file", "parse_free", "refine", "true_payload_change", "tune",
-]
+_EXPORTS = {
+    "load_tune_file": "_file",
+    **dict.fromkeys(("Evaluator", "refine"), "_local"),
+    **dict.fromkeys(("Objective", "ObjectiveFactory", "true_payload_change"), "_objective"),
+    **dict.fromkeys(("Free", "Space", "default_space", "parse_free"), "_space"),
+    **dict.fromkeys(("DEFAULT_BUDGET", "Constraints", "TuneResult", "tune"), "_tune"),
+    **dict.fromkeys(("search_record", "shipped_search"), "_record"),
+}
+"""Public name -> the private module of this package that defines it."""
+
+__all__ = sorted(_EXPORTS)
+
+__getattr__, __dir__ = lazy_namespace(__name__, globals(), _EXPORTS)

@@ -18,21 +18,26 @@ from ..sweep.engine import _pieces
 GLOBAL = "global"
 
 
-def baseline(scenario) -> dict:
-    """``{controller name: metrics}`` of every computed-torque controller of ``scenario`` (flat metrics)."""
+def baseline(scenario, backend: str | None = None) -> dict:
+    """``{controller name: metrics}`` of every computed-torque controller of ``scenario`` (flat metrics).
+
+    ``backend``: where the runs go (:func:`robotadapt.sim.batch.simulate_batch`).
+    """
     out = {}
     for spec in scenario.controllers:
         if spec.kind != "computed_torque":
             continue
         run, reference, sensor, substeps, summary = _pieces(scenario, spec)
-        metrics = simulate_batch([run], reference, sensor=sensor, substeps=substeps, summary=summary)
+        metrics = simulate_batch([run], reference, sensor=sensor, substeps=substeps, summary=summary, backend=backend)
         out[spec.name] = {name: np.asarray(value)[0].item() for name, value in metrics.items()}
     return out
 
 
 def global_stage(base: str, space, fixed: dict, out, factory, *, budget: int, seed: int = 0, chunk_size: int = 64,
-                 client=None, progress=None, restart: bool = False):
+                 client=None, progress=None, restart: bool = False, backend: str | None = None):
     """Run ``budget`` Sobol points of ``space`` on scenario ``base`` into ``out / "global"``.
+
+    ``backend`` is the sweep's (:func:`robotadapt.sweep.run_sweep`): native or JAX batches.
 
     Returns
     -------
@@ -43,4 +48,5 @@ def global_stage(base: str, space, fixed: dict, out, factory, *, budget: int, se
                                   "samples": int(budget), "seed": int(seed), "sampler": "sobol",
                                   "chunk_size": int(min(chunk_size, budget)), "set": dict(fixed)},
                         "axes": space.axes()}, source=f"tune of {base}")
-    return run_sweep(spec, out / GLOBAL, client=client, progress=progress, restart=restart, extra=factory)
+    return run_sweep(spec, out / GLOBAL, client=client, progress=progress, restart=restart, extra=factory,
+                     backend=backend)

@@ -7,16 +7,26 @@ closed loop and returns the sweep row's metrics and the tuner's
 JAX autodiff of the whole run (adaptation, RK4 plant and all) in forward mode, one tangent per
 free number: a handful of free numbers, and no residuals of 10 000 samples to store.
 
+What it costs (``thesis-case3``, ``adaptive_augmented``, 4 free numbers, 10 s run, measured
+on the 2-core development machine under a load of 6-10, ``docs/tuning.md``): the
+differentiated run is compiled once per tune (one :class:`Evaluator` serves every start);
+each call then runs the values and the 4 tangents together. On the scalar layout of the
+simulator (:func:`robotadapt.sim.scalarize.scalarize`, the default here) a call takes
+10-14 s after a 22 s trace and a 190 s compilation; on the stacked layout (arrays as they
+are) the compilation is 4 s but a call 110 s, against 3.1 s for the values alone. Reverse
+mode on the stacked layout did not finish compiling in 3 minutes (XLA's slow-compile alarm),
+so forward mode on the scalar layout is the one used.
+
 How a point reaches the simulator: the free numbers change the controller's arrays (its
 ``Gamma``, ``psi``, gains) affinely -- the scenario's numbers are copied into them -- so the
 controller at ``theta`` is ``leaves(theta0) + sum_i (theta_i - theta0_i) dleaves/dtheta_i``, with
 the slopes taken from controllers built at ``theta0`` and ``theta0 + h e_i``, and checked at
 ``theta0 + 2 h e_i`` (a free number that does not enter affinely, or that changes anything but
 the controller, is refused with a message). The differentiated run uses the simulator's
-``layout`` (default ``"stacked"``, the arrays as they are), the same physics as the sweep's.
+``layout`` (default ``"scalar"``), the same physics as the sweep's.
 
-:func:`refine` runs SciPy's L-BFGS-B on the surrogate in the unit box from a start point, and
-keeps the best *feasible* point by the exact objective (the max Cartesian error).
+:func:`refine` runs SciPy's L-BFGS-B on the surrogate in the unit box from a start point; the
+tuner keeps the best *feasible* point by the exact objective (the max Cartesian error).
 """
 
 from __future__ import annotations
@@ -29,6 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ..config import apply_overrides, parse
 from ..errors import ConfigError
 from ..sweep.engine import _pieces
@@ -51,9 +62,12 @@ class Evaluator:
     factory : ObjectiveFactory
     start : array_like, shape (d,)
         Values of the free numbers at which the affine map is taken (any point of the space).
+    layout : {"scalar", "stacked"}
+        The simulator's layout of the differentiated run (module docstring: scalar is about
+        ten times faster per call, stacked compiles faster).
     """
 
-    def __init__(self, data, label, space, factory, start, layout: str = "stacked"):
+    def __init__(self, data, label, space, factory, start, layout: str = "scalar"):
         self.space = space
         self.data, self.label = data, label
         base = parse(data, label)

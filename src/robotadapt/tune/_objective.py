@@ -8,6 +8,7 @@ differentiated run of the local stage, so both stages judge a point by the same 
 * ``max_cartesian_error_m`` (the objective), the payload-change estimate, the torque
   roughness and the fraction of samples at a bound are those of the run's metrics
   (:class:`robotadapt.study.metrics.RunMetrics`, also the sweep row's columns);
+* ``rms_cartesian_error_m``: the RMS over time of the Cartesian error (m);
 * ``roughness_ratio``: the largest ratio of the torque roughness to the baseline's, over the
   coordinates; ``bound_fraction``: the largest fraction at a bound, over the parameters;
 * ``workspace_excursion_m``: how far the plant went outside the declared workspace (0 inside);
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
+from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ..dynamics.kinematics import end_effector_position
 from ..study.metrics import RunMetrics, payload_weights
 
@@ -142,6 +144,7 @@ class Objective:
         out.update({
             "roughness_ratio": ratio, "bound_fraction": fraction, "workspace_excursion_m": excursion,
             "soft_max_error_m": soft * self.error_scale,
+            "rms_cartesian_error_m": jnp.sqrt(jnp.mean(squared)) * self.error_scale,
             "error_ratio": self.error_scale / metrics["max_cartesian_error_m"],
             "violation": jnp.where(ok, violation, jnp.inf),
             "feasible": jnp.where(ok & (violation == 0.0), 1.0, 0.0),

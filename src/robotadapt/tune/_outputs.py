@@ -116,7 +116,8 @@ def timeseries_figure(path, series: dict, true_payload: float | None, title: str
     axes[1].set_xlabel("t (s)")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:      # no estimate panel legend without a payload estimate
+            ax.legend(fontsize=8)
     figure.suptitle(title)
     with atomic_path(Path(path)) as temporary:
         figure.savefig(temporary, dpi=110, format="png")

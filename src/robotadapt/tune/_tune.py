@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -17,6 +18,7 @@ from ..sweep.engine import _digest
 from ..sweep.spec import _walk, expand_overrides, resolve_keys
 from ._global import baseline, global_stage
 from ._objective import ObjectiveFactory, true_payload_change
+from ._record import point, search_record, write_record
 from ._space import Space, default_space
 
 DEFAULT_BUDGET = 128
@@ -25,6 +27,9 @@ DEFAULT_STARTS = 2
 DEFAULT_STEPS = 6
 LOCAL = "local"
 POINTS = "points"
+SEARCH = "search.json"
+ROUND_DIGITS = 4
+"""Significant digits of the best point written to ``best.toml`` (re-evaluated after rounding)."""
 
 
 @dataclass(frozen=True)
@@ -105,7 +110,8 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
          starts: int = DEFAULT_STARTS, steps: int = DEFAULT_STEPS, constraints: Constraints | None = None,
          baseline_controller: str | None = None, seed: int = 0, chunk_size: int = 64, client=None,
          progress: Callable[[str, int, int], None] | None = None, restart: bool = False,
-         figures: bool = True) -> TuneResult:
+         figures: bool = True, backend: str | None = None, command: str | None = None,
+         round_digits: int | None = ROUND_DIGITS) -> TuneResult:
     """Tune a controller's free numbers for the smallest max Cartesian error under the constraints.
 
     Parameters
@@ -117,6 +123,7 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
     out : path-like
         Output directory: ``global/`` (the global stage's sweep), ``local/`` (one JSON per
         gradient start), ``points.parquet``/``points.csv``, ``best.toml``, ``tune.json``,
+        ``search.json`` (the search record, :func:`robotadapt.tune._record.search_record`),
         ``pareto.png``, ``timeseries.png``. A run started again with the same arguments resumes.
     free : sequence of Free, optional
         The free numbers (:class:`~robotadapt.tune._space.Free`); default
@@ -144,6 +151,18 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
         Discard the results of a different earlier tune in ``out``.
     figures : bool
         Write the figures.
+    backend : {None, "native", "jax"}
+        Where the baseline, the global stage and the figures' runs go
+        (:mod:`robotadapt.sim.backend`; ``None``: native where a C compiler is found). The
+        local stage differentiates the JAX run whatever this is.
+    command : str, optional
+        The command line written in the search record (default: the ``robotadapt tune``
+        command of these arguments).
+    round_digits : int or None
+        The best point is rounded to this many significant digits (default
+        :data:`ROUND_DIGITS`), evaluated again (a row ``stage = "rounded"``) and, if still
+        feasible, is the point reported and written to ``best.toml``; ``None`` keeps the exact
+        numbers. Needs the local stage's evaluator (``steps > 0``).
 
     Returns
     -------
@@ -172,7 +191,7 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
     data = apply_overrides(raw, resolved_fixed)
     config = parse(data, label)
     space = Space(controller, tuple(free)) if free else default_space(config, controller)
-    baselines = baseline(config)
+    baselines = baseline(config, backend=backend)
     if not baselines:
         raise ConfigError(f"tune: the scenario {label} has no computed_torque controller to compare with; add one")
     reference_name = baseline_controller or next(iter(baselines))
@@ -192,7 +211,7 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
         bound_limit=float(constraints.bound_limit))
     report = (lambda stage: (lambda done, total: progress(stage, done, total))) if progress else (lambda stage: None)
     sweep = global_stage(base, space, fixed, out, factory, budget=budget, seed=seed, chunk_size=chunk_size,
-                         client=client, progress=report("global"), restart=restart)
+                         client=client, progress=report("global"), restart=restart, backend=backend)
     table = sweep.table.copy()
     table["stage"] = "global"
     keys = list(space.keys)
@@ -216,9 +235,7 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
             evaluator = Evaluator(data, label, space, factory, values)
         return evaluator
 
-    default_row = _local_row(space, default_values, evaluator_at(default_values)(space.unit(default_values),
-                                                                                    gradient=False)[2],
-                             controller, "default", -1, 0)
+    default_row = point_row(data, label, space, default_values, factory, "default", backend)
     starts_done = 0
     for start in range(min(starts, len(candidates)) if steps else 0):
         record = out / LOCAL / f"start-{start}.json"
@@ -239,11 +256,21 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
     import pandas as pd
 
     every = pd.concat([*rows, pd.DataFrame([default_row] + local_rows)], ignore_index=True, sort=False)
+    good = every[(every["status"] == "completed") & (every["feasible"] > 0)].sort_values("max_cartesian_error_m")
+    if len(good) and round_digits is not None:
+        exact = np.array([good.iloc[0][k] for k in keys], dtype=float)
+        rounded = np.array([float(f"{v:.{int(round_digits)}g}") for v in exact])
+        every = pd.concat([every, pd.DataFrame([point_row(data, label, space, rounded, factory, "rounded", backend)])],
+                          ignore_index=True, sort=False)
+    every = _as_sweep_columns(every)
     with atomic_path(out / f"{POINTS}.parquet") as temporary:
         every.to_parquet(temporary, index=False)
     with atomic_path(out / f"{POINTS}.csv") as temporary:
         every.to_csv(temporary, index=False)
-    good = every[(every["status"] == "completed") & (every["feasible"] > 0)].sort_values("max_cartesian_error_m")
+    good = every[(every["status"] == "completed") & (every["feasible"] > 0)]
+    if (good["stage"] == "rounded").any():
+        good = good[good["stage"] == "rounded"]     # the rounded best: what best.toml and a scenario can ship
+    good = good.sort_values("max_cartesian_error_m")
     best = good.iloc[0].to_dict() if len(good) else None
     files = [out / f"{POINTS}.parquet", out / f"{POINTS}.csv"]
     runs = len(every) + len(baselines)
@@ -260,7 +287,7 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
         files.append(write_best(out / "best.toml", base, overrides, header))
     if figures:
         files += _figures(out, every, default_row, best, data, label, space, controller, reference_name,
-                          factory.payload_change, f"{label}: {controller}")
+                          factory.payload_change, f"{label}: {controller}", backend)
     result.seconds = time.perf_counter() - started
     summary = {"scenario": label, "controller": controller, "baseline": reference_name, "baselines": baselines,
                "free": {f.key: f.to_dict() for f in space.free}, "constraints": constraints.__dict__,
@@ -269,7 +296,82 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
                "best": best}
     write_text_atomic(out / "tune.json", json.dumps(summary, indent=2, default=_plain) + "\n")
     files.append(out / "tune.json")
+    if command is None:
+        command = tune_command(scenario, controller, free, fixed, budget, starts, steps, seed, constraints,
+                               baseline_controller, backend)
+    written = {key: key for key in keys}
+    record = search_record(
+        scenario=config.name, controller=controller, command=command, constraints=dict(constraints.__dict__),
+        rows=[{k: _plain_value(v) for k, v in row.items()} for row in every.to_dict("records")],
+        shipped=default_row, wall_time_s=result.seconds, keys=written,
+        baselines={name: float(m["max_cartesian_error_m"]) for name, m in baselines.items()},
+        machine=machine_note(), best=None if best is None else {k: _plain_value(v) for k, v in best.items()},
+        ranges={key: (f.low, f.high) for key, f in zip(keys, space.free)}, fixed=resolved_fixed,
+        extra={"baseline": reference_name, "payload_change_kg": factory.payload_change,
+               "free": {f.key: f.to_dict() for f in space.free},
+               "best_global": point(best_global, written, {name: float(m["max_cartesian_error_m"])
+                                                           for name, m in baselines.items()}, resolved_fixed),
+               "shipped_is": "the scenario's settings when the tune ran (stage default)"})
+    files.append(write_record(out / SEARCH, record))
     return result
+
+
+def tune_command(scenario, controller, free, fixed, budget, starts, steps, seed, constraints, baseline_controller,
+                 backend=None):
+    """The ``robotadapt tune`` command line of these arguments (what the search record quotes).
+
+    Examples
+    --------
+    >>> tune_command("thesis-case3", "adaptive", None, {}, 64, 2, 6, 0, Constraints(), None)
+    'robotadapt tune thesis-case3 --controller adaptive --budget 64 --starts 2 --steps 6 --seed 0 --out DIR'
+    """
+    parts = ["robotadapt", "tune", str(scenario), "--controller", controller, "--budget", str(budget), "--starts",
+             str(starts), "--steps", str(steps), "--seed", str(seed)]
+    for f in free or ():
+        parts += ["--free", f"{f.key}={f.low:g}:{f.high:g}:{f.scale}"]
+    for key, value in (fixed or {}).items():
+        parts += ["--set", f"{key}={json.dumps(value)}"]
+    default = Constraints()
+    for name in ("payload_tolerance", "roughness_factor", "bound_limit"):
+        if getattr(constraints, name) != getattr(default, name):
+            parts += [f"--{name.replace('_', '-')}", f"{getattr(constraints, name):g}"]
+    if baseline_controller:
+        parts += ["--baseline", baseline_controller]
+    if backend:
+        parts += ["--backend", backend]
+    return " ".join(shlex.quote(p) for p in parts) + " --out DIR"
+
+
+def machine_note() -> str:
+    """Where a tune ran: processor count, platform and Python (a note in the search record)."""
+    import os
+    import platform
+
+    return f"{os.cpu_count()} CPUs, {platform.machine()} {platform.system()}, Python {platform.python_version()}"
+
+
+def _as_sweep_columns(table):
+    """The table with the sweep's column types: numbers, or strings (the sweep writes flags such as
+    ``workspace_left`` as ``"True"``/``"False"``; the gradient stage's rows carry them as 0/1, the
+    default and rounded rows as booleans)."""
+    table = table.copy()
+    for name in table.columns:
+        if table[name].dtype != object:
+            continue
+        values = table[name].tolist()
+        strings = {v for v in values if isinstance(v, str)}
+        if not strings:
+            continue
+        flags = strings <= {"True", "False"}
+        table[name] = [None if v is None or (isinstance(v, float) and np.isnan(v)) else
+                       str(bool(v)) if flags and not isinstance(v, str) else str(v) for v in values]
+    return table
+
+
+def _plain_value(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
 
 
 def _plain(value):
@@ -290,6 +392,22 @@ def _read_json(path: Path):
         return None
 
 
+def point_row(data, label, space, values, factory, stage: str, backend=None) -> dict:
+    """The table row of one point of ``space`` run as the global stage runs its points (the sweep's pieces,
+    :func:`robotadapt.sim.batch.simulate_batch` with the objective): the default and the rounded best."""
+    from ..sim.batch import simulate_batch
+    from ..sweep.engine import _pieces
+
+    config = parse(data, label)
+    scenario = parse(apply_overrides(data, expand_overrides(space.overrides(values),
+                                                            resolve_keys(list(space.keys), data, config))), label)
+    spec = next(c for c in scenario.controllers if c.name == space.controller)
+    run, reference, sensor, substeps, summary = _pieces(scenario, spec, factory)
+    metrics = simulate_batch([run], reference, sensor=sensor, substeps=substeps, summary=summary, backend=backend)
+    flat = {name: np.asarray(value)[0].item() for name, value in metrics.items()}
+    return _local_row(space, values, flat, space.controller, stage, -1, 0)
+
+
 def _local_row(space, values, metrics: dict, controller: str, stage: str, start: int, index: int) -> dict:
     status = int(metrics.get("status", 0))
     row = {"stage": stage, "start": start, "evaluation": index, "controller": controller,
@@ -299,7 +417,7 @@ def _local_row(space, values, metrics: dict, controller: str, stage: str, start:
     return row
 
 
-def _figures(out, table, default, best, data, label, space, controller, baseline_name, payload, title):
+def _figures(out, table, default, best, data, label, space, controller, baseline_name, payload, title, backend=None):
     from ..sim.batch import simulate_batch
     from ..sweep.engine import _pieces
     from ._outputs import pareto_figure, timeseries_figure
@@ -323,7 +441,7 @@ def _figures(out, table, default, best, data, label, space, controller, baseline
             scenario = parse(apply_overrides(data, overrides), label)
             spec = next(c for c in scenario.controllers if c.name == controller)
         run, reference, sensor, substeps, _ = _pieces(scenario, spec)
-        result = simulate_batch([run], reference, sensor=sensor, substeps=substeps)
+        result = simulate_batch([run], reference, sensor=sensor, substeps=substeps, backend=backend)
         q, qd_ = np.asarray(result.q)[0], np.asarray(result.q_desired)
         error = np.linalg.norm(np.asarray(end_effector_position(run.plant, q))
                                - np.asarray(end_effector_position(run.plant, qd_)), axis=-1)
