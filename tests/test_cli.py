@@ -77,7 +77,7 @@ def test_show_prints_the_resolved_scenario(capsys):
 
 def test_show_suite(capsys):
     assert cli.main(["show", "thesis"]) == 0
-    assert capsys.readouterr().out.count("[scenario]") == 7
+    assert capsys.readouterr().out.count("[scenario]") == len(config.load("thesis").scenarios) == 8
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -196,7 +196,7 @@ class Study:
                 "case2-constant", "Constant parameters (Table 4.2 estimate).", {"case": 2, "dt": cl.DT},
                 self.reference, case2,
                 claims=[Claim("Fig. 4.5", "computed-torque error ten times the adaptive one", "10x", "1.0x",
-                              "partly reproduced", "too short a run"), shared], extras={"figure_map": THESIS_MAP}),
+                              "exceeded", "too short a run"), shared], extras={"figure_map": THESIS_MAP}),
             ScenarioOutput(
                 "case3-step", "Payload step from 10 to 225 kg.", {"case": 3, "payload": {"mass_kg": PAYLOAD}},
                 self.reference, case3, events=[(EVENT_TIME, "payload 10 -> 225 kg")],
@@ -361,6 +361,39 @@ def test_runs_table_states_gains_adaptation_and_events(study):
     assert "m_payload 10 → 225" in text
     assert '"mass_kg": 225.0' in text   # the resolved configuration
     assert '"m2+m3": 77.7' in text      # extras listed as further results
+
+
+def test_configuration_and_extras_are_collapsed(study):
+    html_text = (study.out_dir / "report.html").read_text(encoding="utf-8")
+    for output in study.outputs:
+        assert f"<details><summary>Resolved configuration of scenario {output.name}</summary>" in html_text
+    assert "<details open>" not in html_text
+    markdown = (study.out_dir / "report.md").read_text(encoding="utf-8")
+    assert "<details><summary>Resolved configuration of scenario case3-step</summary>" in markdown
+
+
+def test_final_estimates_are_window_means_beside_the_last_sample(study):
+    cells = {attrs["data-key"]: float(attrs["data-value"]) for attrs, _ in study.page.cells
+             if "data-key" in attrs and "data-value" in attrs}
+    run = study.output("case3-step").runs["adaptive"]
+    t, estimates = np.asarray(run.result.t), np.asarray(run.result.estimates)
+    window = writer.DEFAULT_FINAL_WINDOW_S      # the fixture's configuration has no analysis.payload_window
+    kept = t >= t[-1] - window
+    assert 1 < kept.sum() < t.size
+    for k, name in enumerate(run.result.parameter_names):
+        assert cells[f"case3-step/adaptive/final_estimate/{name}"] == pytest.approx(estimates[kept, k].mean(),
+                                                                                    rel=1e-12)
+        assert cells[f"case3-step/adaptive/final_parameters/{name}"] == estimates[-1, k]
+    assert f"mean over the last {window:g} s" in (study.out_dir / "report.md").read_text(encoding="utf-8")
+
+
+def test_error_overlay_comes_first_with_every_run(study):
+    figures_of = [p for p in map(Path, study.paths) if p.suffix == ".svg" and p.stem.startswith("case3-step_")]
+    assert figures_of[0].stem == "case3-step_errors-overlay"
+    svg = figures_of[0].read_text()
+    for colour in figures.run_colours(["computed_torque", "adaptive"]).values():
+        assert f"stroke: {colour}" in svg
+    assert not (study.out_dir / "figures" / "model-comparison_errors-overlay.svg").exists()   # no runs, no overlay
 
 
 # --------------------------------------------------------------------------------------
@@ -532,6 +565,22 @@ def test_thesis_case_inference_and_override(study):
         case(ScenarioOutput("c", "", {}, None, {}, extras={"thesis_case": 4, "figure_map": THESIS_MAP}))
 
 
+def test_runs_the_thesis_did_not_have_get_no_thesis_number(study, tmp_path):
+    case3 = study.output("case3-step")
+    runs = {name: RunRecord(run.name, run.controller_kind, run.plant, run.schedule, run.controller, run.result,
+                            {**run.metrics, "model": "sam-simple-augmented" if name == "adaptive" else "sam-simple"})
+            for name, run in case3.runs.items()}
+    output = ScenarioOutput("ours", case3.description, {}, case3.reference, runs, events=case3.events,
+                            extras=case3.extras)
+    report.write_report([output], tmp_path)
+    html_text = (tmp_path / "report.html").read_text(encoding="utf-8")
+    numbered = {match.group(2): match.group(1) for match in
+                re.finditer(r"Figure \d+ \(thesis Figs?\. ([0-9., ]+)\)\.</b> [^<]*run (\w+) ", html_text)}
+    assert "adaptive" not in numbered and numbered.get("computed_torque")
+    svg = (tmp_path / "figures" / "ours_cartesian.svg").read_text(encoding="utf-8")   # the panel titles
+    assert "Thesis Fig. 4.10: computed_torque" in svg and "4.13" not in svg
+
+
 def test_without_a_figure_map_no_figure_has_a_publication_number(study, tmp_path):
     case3 = study.output("case3-step")
     plain = ScenarioOutput("plain", case3.description, {}, case3.reference, case3.runs, events=case3.events)
@@ -547,3 +596,42 @@ def test_the_data_functions_import_without_matplotlib():
             "assert 'matplotlib' not in sys.modules; r.write_report; assert 'matplotlib' in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
 
+
+
+
+def test_an_online_reference_is_drawn_from_the_first_completed_run():
+    # A [transducer] scenario's reference is generated inside the loop from the measured force, so it has
+    # no trajectory of its own: the report draws the first completed run's recorded setpoints and says so.
+    from types import SimpleNamespace
+
+    from robotadapt.report.writer import _drawn_reference
+
+    t = np.linspace(0.0, 1.0, 11)
+    result = SimpleNamespace(t=t, q_desired=np.c_[t, 2 * t], qd_desired=np.ones((11, 2)), qdd_desired=np.zeros((11, 2)))
+    failed = SimpleNamespace(name="first", metrics={"status": "failed"}, result=None)
+    completed = SimpleNamespace(name="second", metrics={"status": "completed"}, result=result)
+    online = SimpleNamespace(name="sensed", reference=object(), runs={"first": failed, "second": completed})
+    drawn, caption = _drawn_reference(online)
+    assert drawn.q is result.q_desired and drawn.qd is result.qd_desired and drawn.qdd is result.qdd_desired
+    assert "run second" in caption and "generated online" in caption
+    sampled = SimpleNamespace(t=t, q=result.q_desired)
+    assert _drawn_reference(SimpleNamespace(reference=sampled, runs={}))[0] is sampled
+    assert _drawn_reference(SimpleNamespace(reference=object(), runs={"first": failed})) == (None, "")
+
+
+@pytest.mark.slow
+def test_a_transducer_scenario_reports_its_recorded_reference(tmp_path):
+    import dataclasses
+
+    from robotadapt import config, pipeline
+
+    plain = config.load("thesis-case3")
+    text = config.to_toml(plain) + '\n[transducer]\nwhite_std = 0.3\n[transducer.filter]\nkind = "first_order"\n' \
+                                   "time_constant = 0.02\n"
+    scenario = config.parse(config.loads(text, "sensed.toml").to_dict(), "sensed.toml",
+                            {"simulation.duration": 0.3, "events[0].time": 0.15})
+    scenario = dataclasses.replace(scenario, controllers=scenario.controllers[:1])
+    summary = pipeline.run_to_directory(scenario, tmp_path)
+    assert summary.ok, summary.failures
+    assert "the reference is generated online from the measured handle force" in (tmp_path / "report.md").read_text()
+    assert (tmp_path / "figures" / "thesis-case3_reference.png").is_file()

@@ -178,11 +178,14 @@ def test_claim_verdict_rules():
                                              "payload_change_estimate_kg": 220.0}),
             "adaptive_augmented": RunRecord("adaptive_augmented", "", None, None, None, None,
                                             {"status": "failed", "error": "diverged"})}
-    claims = {(c["statement"], c["verdict"]) for c in claim_rules.scenario_claims(scenario, runs)}
-    assert ("computed-torque errors as high as one-half a meter", "reproduced") in claims
-    assert ("adaptive joint error roughly 100 times better than computed torque", "reproduced") in claims
-    assert ("combined change in m2 and m3 roughly 215 kg", "reproduced") in claims
-    assert ("combined change in m2 and m3 roughly 215 kg (augmented model)", "not reproduced") in claims
+    found = claim_rules.scenario_claims(scenario, runs, search=lambda scenario, run: None)
+    claims = {(c["run"], c["statement"], c["verdict"]) for c in found}
+    assert ("computed_torque", "computed-torque errors as high as one-half a meter", "reproduced") in claims
+    assert ("adaptive", "adaptive joint error roughly 100 times better than computed torque", "reproduced") in claims
+    assert ("adaptive", "combined change in m2 and m3 roughly 215 kg", "reproduced") in claims
+    assert ("adaptive_augmented", "combined change in m2 and m3 roughly 215 kg", "not reproduced") in claims
+    failed = next(c for c in found if c["run"] == "adaptive_augmented" and c["statement"].startswith("adaptive joint"))
+    assert failed["verdict"] == "not reproduced" and "diverged" in failed["explanation"]
     assert claim_rules.factor_verdict(math.inf, 10.0) == "not reproduced"
 
 
@@ -371,8 +374,10 @@ def test_every_builtin_runs_short(short_thesis):
     assert summary.ok, summary.failures
     top = json.loads((out / "metrics.json").read_text())
     assert top["scenario"] == "thesis" and top["status"] == "completed"
-    # every built-in but the suite and ur5-payload (beyond the thesis: tests/test_scenarios_any_robot.py)
-    assert set(top["scenarios"]) == {n for n in config.builtin_names() if n not in ("thesis", "ur5-payload")}
+    # every built-in but the suite, ur5-payload (beyond the thesis: tests/test_scenarios_any_robot.py) and the
+    # noise-robustness study (tests/test_noise_robustness.py)
+    assert set(top["scenarios"]) == {n for n in config.builtin_names()
+                                     if n not in ("thesis", "ur5-payload", "noise-robustness")}
     for name, document in top["scenarios"].items():
         assert json.loads((out / name / "metrics.json").read_text()) == document
         assert config.load(out / name / "scenario.toml").name == name
@@ -414,29 +419,31 @@ def test_full_thesis_runs_and_reports(full_thesis):
 
 @pytest.mark.slow
 def test_balanced_case3_physics(full_thesis):
-    # Measured (10 s, thesis trajectory, Gamma_m = 1e6): CT 0.152 m; adaptive 0.0102 m (x14.9) with
-    # 242 kg, augmented 0.0103 m with 244 kg; the pose effect is +23.9 kg (docs/scenarios.md).
+    # The push profile ends the pull-back where the payload was picked up (docs/scenarios.md), so the
+    # links' own effective mass in x is the same in both estimate windows and the raw payload-change
+    # estimate needs no pose correction.
     runs = _runs(full_thesis[2], "thesis-case3-balanced")
     ct = runs["computed_torque"]["max_cartesian_error_m"]
     assert ct == pytest.approx(runs["computed_torque_augmented"]["max_cartesian_error_m"], rel=1e-9)  # theta_g = 0
     for name in ("adaptive", "adaptive_augmented"):
         assert runs[name]["max_cartesian_error_m"] < ct / 10.0
-        assert runs[name]["payload_change_estimate_kg"] == pytest.approx(215.0, rel=0.15)
-        # The raw estimate's excess is the pose effect on the links' effective mass, not payload:
-        # corrected for it the estimate is within 10 % of 215 kg.
-        pose = runs[name]["link_mass_pose_change_kg"]["change_kg"]
-        assert runs[name]["payload_change_estimate_kg"] - pose == pytest.approx(215.0, rel=0.10)
+        assert abs(runs[name]["link_mass_pose_change_kg"]["change_kg"]) < 1.0
+        assert runs[name]["payload_change_estimate_kg"] == pytest.approx(215.0, rel=0.10)
 
 
 @pytest.mark.slow
 def test_as_derived_case3_physics(full_thesis):
+    # Computed torque with the Table 4.2 model swings the hand by decimetres (the thesis: "as high as
+    # one-half a meter" on its deeper pull-back); the tuned augmented law is the issue's >= 40x better
+    # with the raw payload change within 10 % of 215 kg; without the gravity column nothing identifies it.
     runs = _runs(full_thesis[2], "thesis-case3")
+    ct = runs["computed_torque"]["max_cartesian_error_m"]
     augmented = runs["adaptive_augmented"]["max_cartesian_error_m"]
-    assert runs["computed_torque"]["max_cartesian_error_m"] == pytest.approx(0.5, rel=0.2)
+    assert 0.2 < ct < 0.6
     assert augmented < runs["adaptive"]["max_cartesian_error_m"] / 4.0
-    assert augmented < runs["computed_torque"]["max_cartesian_error_m"] / 8.0
+    assert augmented < ct / 40.0
     assert augmented < runs["computed_torque_augmented"]["max_cartesian_error_m"] / 3.0
-    assert runs["adaptive_augmented"]["payload_change_estimate_kg"] == pytest.approx(215.0, rel=0.15)
+    assert runs["adaptive_augmented"]["payload_change_estimate_kg"] == pytest.approx(215.0, rel=0.10)
     assert abs(runs["adaptive"]["payload_change_estimate_kg"] - 215.0) > 50.0  # no gravity term: no identification
 
 

@@ -11,7 +11,10 @@ draws on the Agg canvas and never touches pyplot's global state.
 * :func:`figure_map` -- the figure map (numbers, captions, units) of a scenario's
   publication, looked up in :data:`robotadapt.registry.FIGURE_MAPS`.
 * :func:`run_dynamic_terms`, :func:`run_cartesian_paths`, :func:`terms_along` -- the data
-  behind the per-run figures, as plain arrays.
+  behind the per-run figures, as plain arrays; :func:`cartesian_error` and
+  :func:`error_envelope` -- the data of the error overlay;
+* :func:`final_estimates`, :func:`final_window` -- a run's final estimate: the mean over its
+  last ``analysis.payload_window`` seconds, not the last sample.
 
 The data functions (:mod:`robotadapt.report.data`) need no matplotlib: the names of
 :mod:`robotadapt.report.writer` (which imports it) load on first use.
@@ -19,9 +22,14 @@ The data functions (:mod:`robotadapt.report.data`) need no matplotlib: the names
 
 from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from .data import (
+    ENVELOPE_WIDTH_S,
     LINE_POINTS,
     MODEL_COMPARISON_KEYS,
     TERM_POINTS,
+    cartesian_error,
+    error_envelope,
+    final_estimates,
+    final_window,
     model_comparison_series,
     run_cartesian_paths,
     run_dynamic_terms,
@@ -29,7 +37,7 @@ from .data import (
     terms_along,
 )
 
-_WRITER_NAMES = ("FIGURE_KINDS", "figure_map", "parameter_unit", "write_report")
+_WRITER_NAMES = ("FIGURE_KINDS", "VERDICTS", "VERDICT_MEANINGS", "figure_map", "parameter_unit", "write_report")
 
 
 def __getattr__(name):
@@ -41,6 +49,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "model_comparison_series", "run_cartesian_paths",
-    "run_dynamic_terms", "sample_indices", "terms_along", *_WRITER_NAMES,
+    "ENVELOPE_WIDTH_S", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "cartesian_error", "error_envelope",
+    "final_estimates", "final_window", "model_comparison_series", "run_cartesian_paths", "run_dynamic_terms",
+    "sample_indices", "terms_along", *_WRITER_NAMES,
 ]

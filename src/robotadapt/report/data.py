@@ -13,6 +13,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import numpy as np
+from scipy.ndimage import maximum_filter1d
 
 from ..dynamics.kinematics import end_effector_position
 from ..errors import ConfigError, ModelError
@@ -24,14 +25,16 @@ from ..study.comparison import (
     sample_indices,
     terms_along,
 )
+from ..study.metrics import final_estimates, final_window
 
 COORDINATE_UNITS = {"revolute": ("rad", "rad/s", "rad/s²"), "prismatic": ("m", "m/s", "m/s²")}
 """Units of a coordinate, its rate and its acceleration, by joint kind."""
 FORCE_UNITS = {"revolute": "N m", "prismatic": "N"}
 """Unit of the generalized force (and of ``V_i``, ``G_i``) of a coordinate, by joint kind."""
 
-__all__ = ["COORDINATE_UNITS", "FORCE_UNITS", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS",
-           "check_model_comparison", "coordinate_unit", "inertia_unit", "model_comparison_series",
+__all__ = ["COORDINATE_UNITS", "ENVELOPE_WIDTH_S", "FORCE_UNITS", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS",
+           "cartesian_error", "check_model_comparison", "coordinate_unit", "error_envelope", "final_estimates",
+           "final_window", "inertia_unit", "model_comparison_series",
            "run_cartesian_paths", "run_dynamic_terms", "sample_indices", "terms_along"]
 
 
@@ -64,6 +67,56 @@ def inertia_unit(kind_i: str, kind_j: str) -> str:
 @eqx.filter_jit
 def _batched_end_effector(model, q):
     return end_effector_position(model, q)
+
+
+ENVELOPE_WIDTH_S = 0.2
+"""Width (s) of the centred window of the error envelopes drawn on a log scale (:func:`error_envelope`)."""
+
+
+def error_envelope(t, error, width: float = ENVELOPE_WIDTH_S) -> np.ndarray:
+    """The running maximum of ``|error|`` over a centred window of ``width`` seconds, per column.
+
+    On a log axis ``|e|`` itself dives towards zero at every sign change; its envelope shows the
+    error's size, which is what an error ratio compares.
+
+    Parameters
+    ----------
+    t : (N,) s, evenly spaced
+    error : (N,) or (N, n)
+    width : float
+        Window width (s); a window of fewer than two samples returns ``|error|``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The shape of ``error``.
+
+    Examples
+    --------
+    >>> error_envelope([0.0, 0.1, 0.2, 0.3, 0.4], [0.0, -2.0, 0.5, 0.1, 0.0], width=0.2).tolist()
+    [2.0, 2.0, 2.0, 0.5, 0.1]
+    """
+    t = np.asarray(t, dtype=float)
+    magnitude = np.abs(np.asarray(error, dtype=float))
+    if t.size < 2:
+        return magnitude
+    size = int(round(width / float(t[1] - t[0]))) + 1
+    if size < 2:
+        return magnitude
+    return maximum_filter1d(magnitude, size=size, axis=0, mode="nearest")
+
+
+def cartesian_error(run) -> np.ndarray:
+    """The end-effector position error ``|p(q_d) - p(q)|`` (m) of a run at every sample, shape (N,).
+
+    Its maximum is the run's ``max_cartesian_error_m`` (the positions come from
+    :func:`robotadapt.dynamics.kinematics.end_effector_position` of the plant, as in the metrics).
+    """
+    result = run.result
+    actual = np.asarray(_batched_end_effector(run.plant, np.asarray(result.q)))
+    desired = np.asarray(_batched_end_effector(run.plant, np.asarray(result.q_desired)))
+    return np.linalg.norm(desired - actual, axis=-1)
+
 
 def check_model_comparison(series, scenario: str = "") -> None:
     """Raise :class:`ConfigError` unless ``series`` has the keys and shapes of :func:`model_comparison_series`."""

@@ -33,13 +33,15 @@ class Cell:
     """A table cell: its text, and for numbers the exact value and a key naming it.
 
     In HTML the value and key become ``data-value`` (``repr`` of the float, exact) and
-    ``data-key`` attributes, so the numbers can be read back from the page unrounded.
+    ``data-key`` attributes, so the numbers can be read back from the page unrounded. A cell
+    with ``href`` links its text there (a path relative to the report's folder).
     """
 
     text: str
     value: float | None = None
     key: str | None = None
     css_class: str | None = None
+    href: str | None = None
 
     @classmethod
     def number(cls, value, key=None):
@@ -78,11 +80,16 @@ class Links:
 
 @dataclass(frozen=True)
 class Preformatted:
-    """Preformatted text (e.g. JSON) under a summary line."""
+    """Preformatted text (e.g. JSON) under a summary line, collapsed unless ``expanded``.
+
+    HTML: a ``<details>`` element (open when ``expanded``); Markdown: the same element around a
+    fenced block, which GitHub, GitLab and Pandoc render collapsed too.
+    """
 
     summary: str
     text: str
     language: str = ""
+    expanded: bool = False
 
 
 @dataclass(frozen=True)
@@ -112,8 +119,8 @@ table { border-collapse: collapse; margin: .8em 0 1.4em; font-size: .9em; }
 caption { text-align: left; font-weight: 600; padding-bottom: .3em; }
 th, td { border: 1px solid #ccc; padding: .25em .5em; vertical-align: top; }
 th { background: #f3f3f3; } td[data-value] { text-align: right; font-variant-numeric: tabular-nums; }
-td.reproduced { background: #e3f4e1; } td.partly-reproduced { background: #fdf3d8; }
-td.not-reproduced { background: #f9dede; }
+td.reproduced { background: #e3f4e1; } td.exceeded { background: #d6ecfa; }
+td.not-reproduced { background: #f9dede; } summary { cursor: pointer; font-weight: 600; }
 figure { margin: 1.5em 0; } figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: .92em; } pre { background: #f7f7f7; padding: .8em; overflow-x: auto; font-size: .85em; }
 """
@@ -133,7 +140,10 @@ def _html_table(table: Table) -> str:
                 attributes += f' data-key="{html.escape(cell.key)}"'
             if cell.value is not None:
                 attributes += f' data-value="{cell.value!r}"'
-            cells.append(f"<td{attributes}>{html.escape(cell.text)}</td>")
+            text = html.escape(cell.text)
+            if cell.href:
+                text = f'<a href="{html.escape(cell.href)}">{text}</a>'
+            cells.append(f"<td{attributes}>{text}</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
     lines.append("</tbody></table>")
     return "\n".join(lines)
@@ -171,7 +181,7 @@ def render_html(blocks, root, title: str) -> str:
         elif isinstance(block, Table):
             parts.append(_html_table(block))
         elif isinstance(block, Preformatted):
-            parts.append(f"<details open><summary>{html.escape(block.summary)}</summary>"
+            parts.append(f"<details{' open' if block.expanded else ''}><summary>{html.escape(block.summary)}</summary>"
                          f"<pre>{html.escape(block.text)}</pre></details>")
         elif isinstance(block, FigureBlock):
             parts.append(_html_figure(block, root))
@@ -183,6 +193,11 @@ def render_html(blocks, root, title: str) -> str:
 
 def _markdown_text(text: str) -> str:
     return str(text).replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
+
+
+def _markdown_cell(cell: Cell) -> str:
+    text = _markdown_text(cell.text)
+    return f"[{text}]({cell.href})" if cell.href else text
 
 
 def heading_slug(text: str) -> str:
@@ -215,10 +230,11 @@ def render_markdown(blocks, title: str) -> str:
             parts += [f"**{block.caption}**", "",
                       "| " + " | ".join(_markdown_text(h) for h in block.header) + " |",
                       "|" + "---|" * len(block.header)]
-            parts += ["| " + " | ".join(_markdown_text(cell.text) for cell in row) + " |" for row in block.rows]
+            parts += ["| " + " | ".join(_markdown_cell(cell) for cell in row) + " |" for row in block.rows]
             parts.append("")
         elif isinstance(block, Preformatted):
-            parts += [f"{block.summary}:", "", f"```{block.language}", block.text, "```", ""]
+            parts += [f"<details{' open' if block.expanded else ''}><summary>{html.escape(block.summary)}</summary>",
+                      "", f"```{block.language}", block.text, "```", "", "</details>", ""]
         elif isinstance(block, FigureBlock):
             notes = "".join(f" {note}" for note in block.notes)
             parts += [f"![{block.label}]({block.png.as_posix()})", "",

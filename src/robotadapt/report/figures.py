@@ -94,11 +94,31 @@ def _mark_events(axes, events):
             axis.axvline(float(time), label=f"{description} (t = {float(time):g} s)", **EVENT_STYLE)
 
 
-def _figure_legend(figure, axis, ncols=4):
-    """One legend for the whole figure, below the panels, from ``axis``'s labelled lines."""
-    handles, labels = axis.get_legend_handles_labels()
+def _figure_legend(figure, axes, ncols=4):
+    """One legend for the whole figure, below the panels: the labelled lines of ``axes`` (one or many), each label once."""
+    handles, labels = [], []
+    for axis in np.ravel(axes):
+        for handle, label in zip(*axis.get_legend_handles_labels()):
+            if label not in labels:
+                handles.append(handle)
+                labels.append(label)
     if handles:
         figure.legend(handles, labels, loc="outside lower center", ncols=min(ncols, len(handles)), frameon=False)
+
+
+def grid_shape(count: int, max_columns: int = 3) -> tuple[int, int]:
+    """``(rows, columns)`` of a grid of ``count`` panels with no empty cell: the most columns (up to
+    ``max_columns``) that divide ``count``, one column when none does.
+
+    Examples
+    --------
+    >>> grid_shape(4), grid_shape(5), grid_shape(6, 2), grid_shape(3)
+    ((2, 2), (5, 1), (3, 2), (1, 3))
+    """
+    if count < 1:
+        raise ValueError(f"a figure grid needs at least one panel, got {count}")
+    columns = next(c for c in range(min(max_columns, count), 0, -1) if count % c == 0)
+    return count // columns, columns
 
 
 def _filled(shape, count):
@@ -163,13 +183,15 @@ def figure_cartesian(panels, *, title):
     title : str
     """
     count = len(panels)
-    ncols = min(count, 3)
-    nrows = -(-count // ncols)
-    figure, axes = _figure(nrows, ncols, row_height=4.2 if ncols > 1 else 5.0, sharex=False,
-                           width=WIDTH if ncols > 1 else 7.0)
+    nrows, ncols = grid_shape(count)
     points = np.concatenate([np.concatenate([p["desired"][:, :2], p["actual"][:, :2]]) for _, p, _ in panels])
     low, high = points.min(axis=0), points.max(axis=0)
     margin = 0.05 * max(float(np.max(high - low)), 1e-3)
+    width = WIDTH if ncols > 1 else 7.0
+    # equal aspect: a row is as tall as the data's y span over its x span makes a panel (plus its title and labels)
+    aspect = float((high[1] - low[1] + 2 * margin) / (high[0] - low[0] + 2 * margin))
+    row_height = float(np.clip(0.85 * width / ncols * aspect + 0.9, 2.5, 5.5))
+    figure, axes = _figure(nrows, ncols, row_height=row_height, sharex=False, width=width)
     for axis, (panel_title, paths, colour) in zip(np.ravel(axes), panels):
         axis.plot(paths["desired"][:, 0], paths["desired"][:, 1], label="desired", **DESIRED_STYLE)
         axis.plot(paths["actual"][:, 0], paths["actual"][:, 1], color=colour, label="actual")
@@ -184,8 +206,6 @@ def figure_cartesian(panels, *, title):
         axis.set_ylim(low[1] - margin, high[1] + margin)
         axis.set_aspect("equal", adjustable="box")
         axis.legend(loc="best")
-    for axis in np.ravel(axes)[count:]:
-        axis.set_visible(False)
     figure.suptitle(title)
     return figure
 
@@ -239,8 +259,22 @@ def _coordinate_rows(t, values, ylabels, colour, label, *, title, events, row_he
     return figure
 
 
-def figure_parameters(t, estimates, names, units, colour, *, title, events=()):
+REFERENCE_STYLES = {"plant value": {"color": "black", "linestyle": "-", "linewidth": 1.2},
+                    "least-squares best fit": {"color": "black", "linestyle": "--", "linewidth": 1.2}}
+"""Line styles of the reference values drawn on the parameter-estimate panels, by label."""
+BOUND_STYLE = {"color": "0.45", "linestyle": "-.", "linewidth": 1.0}
+WINDOW_STYLE = {"color": "0.85", "alpha": 0.6, "linewidth": 0}
+
+
+def figure_parameters(t, estimates, names, units, colour, *, title, events=(), bounds=None, window=None,
+                      finals=None, references=None):
     """Parameter estimates over time, one panel per parameter (thesis Figures 4.3, 4.7, 4.16).
+
+    Each panel also draws, where given: the adaptation bounds (dash-dotted grey; a bound far
+    outside the estimate's range is named in the panel instead, so it does not flatten the
+    curve), the window over which the final estimate is averaged (shaded) with that mean (the
+    run's colour, dotted), and reference values (``REFERENCE_STYLES``: the plant's value,
+    solid black; the least-squares best fit, dashed black).
 
     Parameters
     ----------
@@ -251,17 +285,108 @@ def figure_parameters(t, estimates, names, units, colour, *, title, events=()):
     colour : str
     title : str
     events : sequence of (float, str)
+    bounds : pair of (k,) arrays, optional
+        Lower and upper bounds (``-inf``/``inf``: none).
+    window : (float, float), optional
+        Start and end (s) of the final-estimate window.
+    finals : (k,) array, optional
+        The final estimates (means over ``window``).
+    references : dict, optional
+        ``{parameter name: {label: value}}`` with labels of :data:`REFERENCE_STYLES`.
     """
     count = len(names)
-    ncols = 2 if count > 1 else 1
-    nrows = -(-count // ncols)
+    nrows, ncols = grid_shape(count, 2)
     figure, axes = _figure(nrows, ncols, row_height=2.1)
-    for index, axis in enumerate(np.ravel(axes)[:count]):
-        axis.plot(t, estimates[:, index], color=colour, label="estimate")
+    references = references or {}
+    for index, axis in enumerate(np.ravel(axes)):
+        values = np.asarray(estimates[:, index], dtype=float)
+        axis.plot(t, values, color=colour, label="estimate")
+        shown = [values]
+        for label, value in references.get(names[index], {}).items():
+            axis.axhline(float(value), label=label, **REFERENCE_STYLES[label])
+            shown.append(np.array([float(value)]))
+        if window is not None:
+            axis.axvspan(window[0], window[1], label=f"final-estimate window ({window[1] - window[0]:g} s)",
+                         **WINDOW_STYLE)
+            if finals is not None:
+                axis.hlines(float(finals[index]), window[0], window[1], color=colour, linestyle=":", linewidth=2.2,
+                            label="final estimate (window mean)")
+        if bounds is not None:
+            _draw_bounds(axis, np.concatenate(shown), float(bounds[0][index]), float(bounds[1][index]))
+        _widen_flat(axis, np.concatenate(shown))
         axis.set_ylabel(f"{names[index]} ({units[index]})" if units[index] else names[index])
-    _mark_events(np.ravel(axes)[:count], events)
+    _mark_events(axes, events)
     _finish_grid(axes, _filled(axes.shape, count))
-    _figure_legend(figure, axes[0, 0])
+    _figure_legend(figure, axes, ncols=3)
+    figure.suptitle(title)
+    return figure
+
+
+FLAT_SPAN = 1e-9
+"""A panel whose values vary by less than this fraction of their size (a frozen estimate) gets ±5 % limits,
+instead of an axis that magnifies rounding noise."""
+
+
+def _widen_flat(axis, values):
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    size = max(abs(low), abs(high), 1e-12)
+    if high - low <= FLAT_SPAN * size:
+        middle = 0.5 * (low + high)
+        axis.set_ylim(middle - 0.05 * size, middle + 0.05 * size)
+
+
+def _draw_bounds(axis, values, lower, upper):
+    """Draw the finite bounds near the values (within one span of them); name the others in the panel."""
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
+    span = max(high - low, 1e-9 * max(abs(low), abs(high), 1.0))
+    far = []
+    for bound, name in ((lower, "lower"), (upper, "upper")):
+        if not np.isfinite(bound):
+            continue
+        if low - span <= bound <= high + span:
+            axis.axhline(bound, label="bound", **BOUND_STYLE)
+        else:
+            far.append(f"{name} bound {bound:.4g}")
+    if far:
+        axis.text(0.99, 0.96, ", ".join(far) + " (off scale)", transform=axis.transAxes, ha="right", va="top",
+                  fontsize=7, color="0.35", bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7})
+
+
+OVERLAY_RANGE = 1e-4
+"""The error-overlay panels show four decades: values below this fraction of a panel's largest are drawn at it."""
+
+
+def figure_error_overlay(runs, names, kinds, *, title, events=()):
+    """Error envelopes of several runs on shared log axes: the Cartesian error, then each coordinate.
+
+    Parameters
+    ----------
+    runs : sequence of (str, array, dict, str)
+        ``(run label, t, envelopes, colour)``: ``t`` (K,) s and ``envelopes`` holding
+        ``"coordinates"`` (K, n) and, when every run has it, ``"cartesian"`` (K,) m, positive
+        (e.g. :func:`~robotadapt.report.data.error_envelope`). Values below
+        :data:`OVERLAY_RANGE` times a panel's largest are drawn at that floor.
+    names, kinds : sequence of str, length n
+    title : str
+    events : sequence of (float, str)
+    """
+    cartesian = all("cartesian" in envelopes for _, _, envelopes, _ in runs)
+    rows = [("cartesian", None)] * cartesian + [("coordinates", j) for j in range(len(names))]
+    figure, axes = _figure(len(rows), 1, row_height=2.2, width=8.5)
+    for row, (key, j) in enumerate(rows):
+        axis = axes[row, 0]
+        series = [np.asarray(envelopes[key] if j is None else envelopes[key][:, j], dtype=float)
+                  for _, _, envelopes, _ in runs]
+        values = np.concatenate(series)
+        values = values[np.isfinite(values) & (values > 0)]
+        floor = float(values.max()) * OVERLAY_RANGE if values.size else 1e-12
+        for (label, t, _, colour), values in zip(runs, series):
+            axis.plot(t, np.maximum(values, floor), color=colour, label=label)
+        axis.set_yscale("log")
+        axis.set_ylabel("Cartesian error (m)" if j is None else f"|error| in {names[j]} ({coordinate_unit(kinds[j])})")
+    _mark_events(axes, events)
+    _finish_grid(axes, _filled(axes.shape, len(rows)))
+    _figure_legend(figure, axes[0, 0], ncols=3)
     figure.suptitle(title)
     return figure
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import types
 from pathlib import Path
 
 import equinox as eqx
@@ -18,8 +19,13 @@ from ..sim.result import STATUS_MESSAGES, STATUS_OK
 from ..study.records import RunRecord, ScenarioOutput
 from . import figures as fig
 from .data import (
+    ENVELOPE_WIDTH_S,
+    cartesian_error,
     check_model_comparison,
     coordinate_unit,
+    error_envelope,
+    final_estimates,
+    final_window,
     run_cartesian_paths,
     run_dynamic_terms,
     sample_indices,
@@ -28,8 +34,20 @@ from .document import Cell, FigureBlock, Heading, Links, Paragraph, Preformatted
 from .sections import section_blocks
 
 TITLE = "robotadapt report"
-VERDICTS = ("reproduced", "partly reproduced", "not reproduced")
+VERDICTS = ("reproduced", "exceeded", "not reproduced")
 """The verdicts a :class:`~robotadapt.study.records.Claim` may carry."""
+VERDICT_MEANINGS = (
+    "reproduced: the measured value lies within the claim's tolerance (the Tolerance column) of the publication's "
+    "number;",
+    "exceeded: a measured improvement factor lies above its tolerance band (better than published);",
+    "not reproduced: it lies below the band (a value: outside it, either way), or the run failed or is missing; "
+    "merely better than the baseline is not reproduced.",
+)
+"""The verdict rules the report states above the claims table."""
+SEARCH_RECORDS = "searches"
+"""Folder of the report into which the search records that claims link to are copied."""
+DEFAULT_FINAL_WINDOW_S = 0.5
+"""The final-estimate window (s) of a scenario whose configuration has no ``analysis.payload_window``."""
 
 DYNAMIC_TERMS_MAX_DOF = 3
 """Arms with more coordinates get a commanded-force figure per run instead of the controller-model-against-plant
@@ -48,7 +66,7 @@ class _NoFigureMap:
     parameter_units: dict = {}
 
     @staticmethod
-    def number(kind, case, adaptive=None):
+    def number(kind, case, adaptive=None, model=None):
         if kind not in FIGURE_KINDS:
             raise ConfigError(f"unknown figure kind {kind!r}; expected one of {FIGURE_KINDS}")
         return None
@@ -63,9 +81,13 @@ def figure_map(output: ScenarioOutput):
 
     ``output.extras["figure_map"]`` names an entry of :data:`robotadapt.registry.FIGURE_MAPS`
     (the runner sets it from the plant's model); without one, no figure gets a number. A
-    figure map has ``number(kind, case, adaptive)`` (a figure's number in the publication, or
-    ``None``), ``case(output)`` (the publication's case the scenario reproduces, or ``None``),
-    ``captions`` (``{number: caption}``) and ``parameter_units`` (``{parameter: unit}``).
+    figure map has ``number(kind, case, adaptive, model=None)`` (a figure's number in the
+    publication, or ``None``; ``model`` is the run's controller model, ``metrics["model"]``,
+    so runs the publication did not have get none), ``case(output)`` (the publication's case
+    the scenario reproduces, or ``None``), ``captions`` (``{number: caption}``),
+    ``parameter_units`` (``{parameter: unit}``) and optionally
+    ``reference_values(output, run)`` (``{parameter: {label: value}}`` drawn on the estimate
+    figures, labels of :data:`robotadapt.report.figures.REFERENCE_STYLES`).
 
     Examples
     --------
@@ -324,12 +346,37 @@ def metrics_tables(output: ScenarioOutput) -> list[Table]:
         for values in finals.values():
             names += [name for name in values if name not in names]
         units = _parameter_units(output)
-        header = ["Run"] + [f"{n} ({parameter_unit(n, units)})" if parameter_unit(n, units) else n for n in names]
-        rows = [[Cell(key)] + [Cell.number(values[n], f"{output.name}/{key}/final_parameters/{n}") if n in values
-                               else Cell("–") for n in names] for key, values in finals.items()]
+        window = final_window_s(output)
+        header = ["Run", "Final estimate"] + [f"{n} ({parameter_unit(n, units)})" if parameter_unit(n, units) else n
+                                              for n in names]
+        rows = []
+        for key, values in finals.items():
+            means = final_estimates(output.runs[key].result, window)
+            rows.append([Cell(key), Cell(f"mean over the last {window:g} s")]
+                        + [Cell.number(means[n], f"{output.name}/{key}/final_estimate/{n}") if n in means
+                           else Cell("–") for n in names])
+            rows.append([Cell(key), Cell("last sample")]
+                        + [Cell.number(values[n], f"{output.name}/{key}/final_parameters/{n}") if n in values
+                           else Cell("–") for n in names])
         tables.append(Table(f"parameters-{_slug(output.name)}",
-                            f"Final parameter estimates of scenario {output.name}", header, rows))
+                            f"Final parameter estimates of scenario {output.name}: the final estimate is the mean over "
+                            f"the run's last {window:g} s (analysis.payload_window); the last sample is metrics.json's "
+                            f"final_parameters", header, rows))
     return tables
+
+
+def final_window_s(output: ScenarioOutput) -> float:
+    """The final-estimate window (s) of a scenario: ``analysis.payload_window``, else :data:`DEFAULT_FINAL_WINDOW_S`.
+
+    Examples
+    --------
+    >>> from robotadapt.study import ScenarioOutput
+    >>> final_window_s(ScenarioOutput("s", "", {"analysis": {"payload_window": 0.25}}, None, {}))
+    0.25
+    """
+    analysis = output.config.get("analysis") if isinstance(output.config, dict) else None
+    window = analysis.get("payload_window") if isinstance(analysis, dict) else None
+    return float(DEFAULT_FINAL_WINDOW_S if window is None else window)
 
 
 def runs_table(output: ScenarioOutput) -> Table:
@@ -349,12 +396,15 @@ def runs_table(output: ScenarioOutput) -> Table:
                   "Plant parameter events", "Status"], rows)
 
 
-def claims_table(outputs) -> Table:
-    """Every claim of every scenario: the thesis's value against the measured one, with the verdict.
+def claims_table(outputs, links=None) -> Table:
+    """Every claim of every scenario, one row per run and settings: the thesis's value, the tolerance, the measured
+    value and the verdict.
 
-    Rows of the same claim (source and statement) in different scenarios are adjacent, in
-    the order of the claims' first appearance.
+    Rows of the same claim (source and statement) in different scenarios and runs are
+    adjacent, in the order of the claims' first appearance. ``links`` maps a claim's ``link``
+    to the report-relative path its Settings cell links to.
     """
+    links = links or {}
     groups: dict = {}
     for output in outputs:
         for index, claim in enumerate(output.claims):
@@ -363,13 +413,42 @@ def claims_table(outputs) -> Table:
     for entries in groups.values():
         for scenario, index, claim in entries:
             rows.append([
-                Cell(claim.source), Cell(claim.statement), Cell(claim.thesis_value), Cell(scenario),
+                Cell(claim.source), Cell(claim.statement), Cell(claim.thesis_value), Cell(claim.tolerance or "–"),
+                Cell(scenario), Cell(claim.run or "–"),
+                Cell(claim.settings, key=f"{scenario}/claims/{index}/settings", href=links.get(claim.link)),
                 Cell(claim.measured_value, key=f"{scenario}/claims/{index}/measured"),
                 Cell(claim.verdict, key=f"{scenario}/claims/{index}/verdict", css_class=_slug(claim.verdict)),
                 Cell(claim.explanation),
             ])
-    return Table("claims-table", "Thesis claims against the measured values, per scenario",
-                 ["Source", "Claim", "Thesis", "Scenario", "Measured", "Verdict", "Explanation"], rows)
+    return Table("claims-table", "Thesis claims against the measured values, per scenario, run and settings",
+                 ["Source", "Claim", "Thesis", "Tolerance", "Scenario", "Run", "Settings", "Measured", "Verdict",
+                  "Explanation"], rows)
+
+
+def _search_records(outputs, out_dir: Path, record) -> tuple[dict, list]:
+    """Copy the search records that claims link to into ``out_dir/searches``; ``({link: relative path}, written)``.
+
+    A ``link`` is a path, absolute or relative to the folder holding the ``robotadapt``
+    package; one that names no file is shown as text, unlinked.
+    """
+    import robotadapt
+
+    package_root = Path(robotadapt.__file__).resolve().parent.parent
+    links, written = {}, []
+    for output in outputs:
+        for claim in output.claims:
+            if not claim.link or claim.link in links:
+                continue
+            source = Path(claim.link)
+            source = source if source.is_absolute() else package_root / source
+            if not source.is_file():
+                continue
+            target = out_dir / SEARCH_RECORDS / source.name
+            record(target)
+            write_text_atomic(target, source.read_text(encoding="utf-8"))
+            links[claim.link] = (Path(SEARCH_RECORDS) / source.name).as_posix()
+            written.append(target)
+    return links, written
 
 
 # --------------------------------------------------------------------------------------
@@ -422,6 +501,26 @@ def _coordinates(output):
     return None
 
 
+def _drawn_reference(output: ScenarioOutput):
+    """``(trajectory with t, q, qd, qdd, caption)`` of the reference figure, or ``(None, "")``.
+
+    A reference generated online from a measured force (a ``[transducer]`` scenario) has no
+    trajectory of its own: each run's depends on its sensor noise, so the first completed
+    run's recorded setpoints are drawn, and the caption says so.
+    """
+    reference = output.reference
+    if reference is not None and hasattr(reference, "q"):
+        return reference, ("Desired joint positions, velocities and accelerations of the reference trajectory "
+                           "that every run of this scenario tracks.")
+    run = next((r for r in output.runs.values() if r.metrics.get("status") == "completed"), None)
+    if run is None:
+        return None, ""
+    result = run.result
+    recorded = types.SimpleNamespace(t=result.t, q=result.q_desired, qd=result.qd_desired, qdd=result.qdd_desired)
+    return recorded, (f"Desired joint positions, velocities and accelerations of run {run.name}: the reference is "
+                      f"generated online from the measured handle force, so each run's depends on its sensor noise.")
+
+
 def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) -> list[FigureBlock]:
     numbering = figure_map(output)
     case = numbering.case(output)
@@ -429,6 +528,10 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
     event_times = [time for time, _ in events]
     blocks = []
     base = output.name
+
+    overlay = _error_overlay(output, colours, figures, events)   # first: the runs side by side, at a glance
+    if overlay is not None:
+        blocks.append(overlay)
 
     series = output.extras.get("model_comparison")
     if series is not None:
@@ -444,13 +547,12 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
             number, _thesis_note([number], numbering.captions)))
 
     coordinates = _coordinates(output)
-    if output.reference is not None and coordinates is not None:
+    reference, caption = _drawn_reference(output)
+    if reference is not None and coordinates is not None:
         number = numbering.number("reference", case)
-        figure = fig.figure_reference(output.reference, *coordinates, events=events,
+        figure = fig.figure_reference(reference, *coordinates, events=events,
                                       title=f"{_thesis_title(number)}desired trajectory · {base}")
-        blocks.append(figures.save(figure, f"{base}_reference",
-                                   "Desired joint positions, velocities and accelerations of the reference "
-                                   "trajectory that every run of this scenario tracks.", number,
+        blocks.append(figures.save(figure, f"{base}_reference", caption, number,
                                    _thesis_note([number], numbering.captions)))
 
     if not output.runs:
@@ -458,7 +560,7 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
 
     panels, numbers = [], []
     for key, run in output.runs.items():
-        number = numbering.number("cartesian", case, run.controller.is_adaptive)
+        number = numbering.number("cartesian", case, run.controller.is_adaptive, model=run.metrics.get("model"))
         numbers.append(number)
         paths = run_cartesian_paths(run, event_times=event_times)
         panels.append((f"{_thesis_title(number)}{key}", paths, colours[key]))
@@ -471,15 +573,17 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
         ", ".join(distinct) or None, _thesis_note(distinct, numbering.captions)))
 
     units = _parameter_units(output)
+    window = final_window_s(output)
     for key, run in output.runs.items():
         adaptive = run.controller.is_adaptive
+        model = run.metrics.get("model")
         result = run.result
         names, kinds = tuple(result.coordinate_names), tuple(run.plant.coordinate_kinds)
         index = sample_indices(result.t, event_times=event_times)
         t = np.asarray(result.t)[index]
         law = "adaptive" if adaptive else "non-adaptive"
 
-        number = numbering.number("errors", case, adaptive)
+        number = numbering.number("errors", case, adaptive, model=model)
         figure = fig.figure_errors(t, np.asarray(result.error)[index], names, kinds, colours[key], events=events,
                                    title=f"{_thesis_title(number)}joint errors, {law} · {base} / {key}")
         blocks.append(figures.save(figure, f"{base}_errors_{key}",
@@ -487,15 +591,26 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
                                    f"({run.controller_kind}).", number, _thesis_note([number], numbering.captions)))
 
         if adaptive:
-            number = numbering.number("parameters", case, adaptive)
+            number = numbering.number("parameters", case, adaptive, model=model)
             parameter_names = tuple(result.parameter_names)
+            all_t = np.asarray(result.t, dtype=float)
+            start = float(all_t[final_window(all_t, window)][0])
+            finals = final_estimates(result, window)
+            law = getattr(run.controller, "law", None)
+            count = len(parameter_names)
+            bounds = None if law is None else tuple(np.broadcast_to(np.asarray(bound, dtype=float), count)
+                                                    for bound in (law.lower, law.upper))
             figure = fig.figure_parameters(
                 t, np.asarray(result.estimates)[index], parameter_names,
                 [parameter_unit(name, units) for name in parameter_names], colours[key], events=events,
+                bounds=bounds, window=(start, float(all_t[-1])), finals=[finals[n] for n in parameter_names],
+                references=_reference_values(output, run),
                 title=f"{_thesis_title(number)}parameter estimates · {base} / {key}")
-            blocks.append(figures.save(figure, f"{base}_parameters_{key}",
-                                       f"The controller's parameter estimates over time, run {key} "
-                                       f"({run.controller_kind}).", number, _thesis_note([number], numbering.captions)))
+            blocks.append(figures.save(
+                figure, f"{base}_parameters_{key}",
+                f"The controller's parameter estimates over time, run {key} ({run.controller_kind}), with the "
+                f"adaptation bounds, the final estimate (mean over the shaded last {window:g} s) and, where known, the "
+                f"plant's value and the least-squares best fit.", number, _thesis_note([number], numbering.captions)))
 
         if len(names) > DYNAMIC_TERMS_MAX_DOF:
             figure = fig.figure_torques(t, np.asarray(result.tau)[index], names, kinds, colours[key], events=events,
@@ -504,7 +619,7 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
                                        f"Commanded generalized force of each coordinate over time, run {key} "
                                        f"({run.controller_kind}).", None))
             continue
-        number = numbering.number("dynamic_terms", case, adaptive)
+        number = numbering.number("dynamic_terms", case, adaptive, model=model)
         terms = run_dynamic_terms(run)
         model_label = "controller model at its estimate" if adaptive else "controller model (fixed)"
         figure = fig.figure_terms(
@@ -517,6 +632,50 @@ def _scenario_figures(output: ScenarioOutput, colours: dict, figures: _Figures) 
             f"parameters, both at the plant's state along run {key} ({run.controller_kind}).",
             number, _thesis_note([number], numbering.captions)))
     return blocks
+
+
+def _reference_values(output, run) -> dict:
+    """``{parameter: {label: value}}`` for a run's estimate figure: the figure map's plant values and the best fit.
+
+    The least-squares best fit (``metrics["best_fit"]["combinations"]``) is drawn for the
+    parameters that are a combination of their own (a column no other parameter shares).
+    """
+    numbering = figure_map(output)
+    hook = getattr(numbering, "reference_values", None)
+    values = {name: dict(labels) for name, labels in (hook(output, run) if hook else {}).items()}
+    fit = run.metrics.get("best_fit")
+    if isinstance(fit, dict):
+        for name, value in fit.get("combinations", {}).items():
+            if name in run.result.parameter_names:
+                values.setdefault(name, {})["least-squares best fit"] = float(value)
+    return values
+
+
+def _error_overlay(output, colours, figures, events) -> FigureBlock | None:
+    """All runs' error envelopes on shared log axes (Cartesian error and each coordinate); ``None`` below two runs."""
+    runs = {key: run for key, run in output.runs.items() if int(np.asarray(run.result.status)) == STATUS_OK}
+    if len(runs) < 2:
+        return None
+    event_times = [time for time, _ in events]
+    first = next(iter(runs.values()))
+    names, kinds = tuple(first.result.coordinate_names), tuple(first.plant.coordinate_kinds)
+    cartesian = all("max_cartesian_error_m" in run.metrics for run in runs.values())
+    series = []
+    for key, run in runs.items():
+        t = np.asarray(run.result.t, dtype=float)
+        index = sample_indices(t, event_times=event_times)
+        envelopes = {"coordinates": error_envelope(t, np.asarray(run.result.error))[index]}
+        if cartesian:
+            envelopes["cartesian"] = error_envelope(t, cartesian_error(run))[index]
+        series.append((key, t[index], envelopes, colours[key]))
+    figure = fig.figure_error_overlay(series, names, kinds, events=events,
+                                      title=f"Tracking errors of every run, log scale · {output.name}")
+    return figures.save(
+        figure, f"{output.name}_errors-overlay",
+        f"The error of every completed run on shared log axes: the end-effector (Cartesian) error, whose maximum "
+        f"enters every error ratio of the claims, then each coordinate's |q_d - q|, each drawn as its envelope "
+        f"(running maximum over {ENVELOPE_WIDTH_S:g} s, so sign changes do not dive to zero). A ratio between two "
+        f"runs is a vertical distance.", None)
 
 
 # --------------------------------------------------------------------------------------
@@ -542,11 +701,15 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
     Every file is written atomically, and an existing ``report.html``/``report.md`` is
     removed first, so a failure at any point leaves no report that looks complete.
 
-    For each scenario the report gives its description, resolved configuration, runs
-    (control law, gains and adaptation gains, controller model, plant, events, status),
-    metrics tables, and these figures, each labelled with its number in the publication the
-    scenario reproduces where its figure map (:func:`figure_map`, ``docs/report.md``) has one
-    (for the thesis, :mod:`robotadapt.sam._figures`):
+    For each scenario the report gives its description, runs (control law, gains and
+    adaptation gains, controller model, plant, events, status), resolved configuration
+    (collapsed), metrics tables (with each adaptive run's final estimate: the mean over the
+    last ``analysis.payload_window`` seconds, beside the last sample), and these figures, each
+    labelled with its number in the publication the scenario reproduces where its figure map
+    (:func:`figure_map`, ``docs/report.md``) has one and the publication had the run (for the
+    thesis, :mod:`robotadapt.sam._figures`):
+
+    * first, every completed run's error envelopes on shared log axes (no thesis number);
 
     * ``extras["model_comparison"]`` (from :func:`~robotadapt.study.comparison.model_comparison_series`):
       simple vs complex model terms (thesis Fig. 2.4);
@@ -555,7 +718,9 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
       runs (Figs. 4.3, 4.7, 4.16), controller model against plant (Figs. 4.4, 4.8, 4.9,
       4.12, 4.15).
 
-    A table of all scenarios' claims (thesis value, measured value, verdict) comes first.
+    A table of all scenarios' claims comes first, one row per run and settings (thesis value,
+    tolerance, measured value, verdict), under the verdict rules (:data:`VERDICT_MEANINGS`);
+    the search records claims link to are copied into ``searches/`` and linked.
 
     Parameters
     ----------
@@ -573,7 +738,8 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
     Returns
     -------
     list of pathlib.Path
-        Every file written: the figures (PNG, SVG), ``report.md``, ``report.html``.
+        Every file written: the copied search records, the figures (PNG, SVG), ``report.md``,
+        ``report.html``.
 
     Raises
     ------
@@ -603,7 +769,19 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
         Links(contents),
         Heading(2, "Thesis claims", "claims"),
     ]
-    blocks.append(claims_table(outputs) if claim_count else Paragraph("No claims were checked."))
+    if claim_count:
+        links, copied = _search_records(outputs, out_dir, figures.record)
+        counts = {verdict: sum(claim.verdict == verdict for output in outputs for claim in output.claims)
+                  for verdict in VERDICTS}
+        blocks += [Paragraph(f"{claim_count} claim(s): " + ", ".join(f"{count} {verdict}" for verdict, count in
+                                                                    counts.items()) + "."),
+                   Paragraph("Verdicts: " + " ".join(VERDICT_MEANINGS) + " Each claim is judged per run; a claim "
+                             "measured with other settings than the scenario's own (a point of a tuner's search) says "
+                             "so in the Settings column, which links to the search record."),
+                   claims_table(outputs, links)]
+    else:
+        copied = []
+        blocks.append(Paragraph("No claims were checked."))
 
     with fig.style():
         for output in outputs:
@@ -633,4 +811,4 @@ def write_report(outputs, out_dir, record=None) -> list[Path]:
         figures.record(path)
     write_text_atomic(markdown_path, render_markdown(blocks, TITLE))
     write_text_atomic(html_path, render_html(blocks, out_dir, TITLE))
-    return figures.written + [markdown_path, html_path]
+    return copied + figures.written + [markdown_path, html_path]

@@ -40,7 +40,7 @@ _EXPORTS = {
     **dict.fromkeys(("sam_admittance", "sam_online_admittance", "sam_task_map", "thesis_push_profile",
                      "thesis_trajectory"), "_push"),
     **dict.fromkeys(("check_workspace", "x_span"), "_spec"),
-    **dict.fromkeys(("factor_verdict", "scenario_claims", "value_verdict"), "_claims"),
+    **dict.fromkeys(("factor_verdict", "run_note", "scenario_claims", "trend_verdict", "value_verdict"), "_claims"),
     **dict.fromkeys(("FIGURE_MAP", "PARAMETER_UNITS", "THESIS_CAPTIONS", "comparison_model", "thesis_case",
                      "thesis_figure_number"), "_figures"),
     "identifiable_combinations": "_combinations",

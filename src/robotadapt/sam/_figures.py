@@ -18,7 +18,7 @@ registered in :data:`robotadapt.registry.COMPARISON_MODELS`.
 from __future__ import annotations
 
 from ..errors import ConfigError
-from ._gravity import GRAVITY_PARAMETER_NAME
+from ._gravity import GRAVITY_PARAMETER_NAME, sam_gravity_parameter
 from ._models import simple_chain
 
 THESIS_CAPTIONS = {
@@ -56,11 +56,15 @@ _THESIS_FIGURES = {
 FIGURE_KINDS = ("model_comparison", "reference", "cartesian", "errors", "parameters", "dynamic_terms")
 """The report's figure kinds the map knows (``robotadapt.report.writer.FIGURE_KINDS``)."""
 
+THESIS_MODELS = ("sam-simple",)
+"""The controller models the thesis ran (eq 3.28/3.29): only runs on these get thesis figure numbers."""
+
 PARAMETER_UNITS = {"Izz1+Iyy2": "kg m²", "m1*Lc1^2": "kg m²", "m2": "kg", "m3": "kg", GRAVITY_PARAMETER_NAME: "kg m"}
 """Units of the thesis's lumped parameters ``P`` (eq 3.28) and of the augmented model's ``theta_g``."""
 
 
-def thesis_figure_number(kind: str, case: int | None, adaptive: bool | None = None) -> str | None:
+def thesis_figure_number(kind: str, case: int | None, adaptive: bool | None = None,
+                         model: str | None = None) -> str | None:
     """The thesis's number of a figure of ``kind`` for a thesis case and a (non-)adaptive run.
 
     Parameters
@@ -71,6 +75,9 @@ def thesis_figure_number(kind: str, case: int | None, adaptive: bool | None = No
         step); ignored for ``"model_comparison"``.
     adaptive : bool, optional
         Whether the run's controller adapts (ignored where the figure does not depend on it).
+    model : str, optional
+        The run's controller model (``metrics["model"]``); a model the thesis did not run
+        (not in :data:`THESIS_MODELS`, e.g. ``"sam-simple-augmented"``) gets no number.
 
     Returns
     -------
@@ -81,11 +88,15 @@ def thesis_figure_number(kind: str, case: int | None, adaptive: bool | None = No
     --------
     >>> thesis_figure_number("errors", 3, adaptive=True), thesis_figure_number("errors", 1, adaptive=False)
     ('4.14', None)
+    >>> thesis_figure_number("errors", 3, True, model="sam-simple-augmented") is None
+    True
     """
     if kind not in FIGURE_KINDS:
         raise ConfigError(f"unknown figure kind {kind!r}; expected one of {FIGURE_KINDS}")
     if kind == "model_comparison":
         return _THESIS_FIGURES[(kind, None, None)]
+    if model is not None and model not in THESIS_MODELS:
+        return None
     return _THESIS_FIGURES.get((kind, case, None), _THESIS_FIGURES.get((kind, case, adaptive)))
 
 
@@ -140,14 +151,51 @@ class ThesisFigureMap:
     parameter_units = PARAMETER_UNITS
 
     @staticmethod
-    def number(kind: str, case: int | None, adaptive: bool | None = None) -> str | None:
+    def number(kind: str, case: int | None, adaptive: bool | None = None, model: str | None = None) -> str | None:
         """:func:`thesis_figure_number`."""
-        return thesis_figure_number(kind, case, adaptive)
+        return thesis_figure_number(kind, case, adaptive, model)
 
     @staticmethod
     def case(output) -> int | None:
         """:func:`thesis_case`."""
         return thesis_case(output)
+
+    @staticmethod
+    def reference_values(output, run) -> dict:
+        """:func:`reference_values`."""
+        return reference_values(output, run)
+
+
+def reference_values(output, run) -> dict:
+    """The plant's own values of a run's estimated parameters, where the simple model has one: ``theta_g``.
+
+    ``theta_g = m1 Lc1 + m2 (R - Lc2)`` of the plant's parameters and geometry (thesis-notes §5;
+    0 on the balanced plant), read from the scenario's resolved configuration
+    (``output.config["plant"]``). The lumped inertias and masses of eq 3.28 have no single true
+    value on the constrained 3R plant (its effective mass in x depends on the pose), so none is
+    drawn for them; case 1's least-squares best fit stands in (drawn by the report).
+
+    Returns
+    -------
+    dict
+        ``{"theta_g": {"plant value": value}}`` or ``{}``.
+
+    Examples
+    --------
+    >>> import robotadapt as ra
+    >>> from types import SimpleNamespace
+    >>> output = SimpleNamespace(config=ra.config.load("thesis-case3").to_dict())
+    >>> run = SimpleNamespace(result=SimpleNamespace(parameter_names=("m2", "theta_g")))
+    >>> round(reference_values(output, run)["theta_g"]["plant value"], 3)
+    104.355
+    """
+    plant = output.config.get("plant") if isinstance(output.config, dict) else None
+    if not plant or GRAVITY_PARAMETER_NAME not in run.result.parameter_names or "parameters" not in plant:
+        return {}
+    if plant.get("gravity") == "balanced":
+        return {GRAVITY_PARAMETER_NAME: {"plant value": 0.0}}
+    value = sam_gravity_parameter(dict(plant["parameters"]), plant["R"], plant["Z"], plant.get("branch", "elbow_up"))
+    return {GRAVITY_PARAMETER_NAME: {"plant value": value}}
 
 
 FIGURE_MAP = ThesisFigureMap()

@@ -30,6 +30,10 @@ names (``m2 + m3`` for the SAM's simple models), for a chain model the mass ``m_
 payload's link (:func:`payload_weights`). A run that stopped early keeps ``status``,
 ``failure_time_s``, saturation and workspace; its other numbers are NaN in a sweep row and
 absent from ``metrics.json``.
+
+A run's *final estimate* (what the report's tables and the thesis claims quote) is the mean of
+each estimate over the run's last ``analysis.payload_window`` seconds (:func:`final_estimates`),
+not ``final_parameters``' last sample, which an adaptive law's ripple makes arbitrary.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ import numpy as np
 from ..config._robots import link_names
 from ..dynamics.kinematics import end_effector_position
 from ..dynamics.terms import inverse_dynamics, mass_matrix, regressor, regressor_offset
-from ..errors import SimulationError
+from ..errors import ConfigError, SimulationError
 from ..registry import PARAMETER_COMBINATIONS
 from ..sim.events import ParameterSchedule, with_link_mass
 from ..sim.status import Status
@@ -474,3 +478,51 @@ def best_fit(model, plant, schedule, result, combinations=None, stride: int = BE
     return {"parameters": parameters, "combinations": combine(parameters, combinations), "rank": int(rank),
             "rms_residual": dict(zip(plant.coordinate_names, map(float, np.sqrt(np.mean(residual**2, axis=0))))),
             "samples": int(index.shape[0])}
+
+
+def final_window(t, window: float) -> np.ndarray:
+    """Mask of the samples in the last ``window`` seconds of a run, ``t >= t[-1] - window`` (at least the last one).
+
+    Examples
+    --------
+    >>> final_window([0.0, 0.5, 1.0, 1.5, 2.0], 0.5).tolist()
+    [False, False, False, True, True]
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size == 0:
+        raise ConfigError(f"final_window needs a non-empty 1-D time vector, got shape {t.shape}")
+    if not window >= 0:
+        raise ConfigError(f"final_window: the window must be >= 0 s, got {window!r}")
+    return t >= t[-1] - window
+
+
+def final_estimates(result, window: float) -> dict[str, float]:
+    """Each parameter estimate's *final* value: its mean over the run's last ``window`` seconds.
+
+    The report's and the thesis claims' "final estimate" (not the last sample, which an
+    adaptive law's ripple makes arbitrary); the window is the scenario's
+    ``analysis.payload_window`` (0.5 s by default), the same as the payload-change estimate's.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        One run: ``t`` (N,) s, ``estimates`` (N, k), ``parameter_names`` (k).
+    window : float
+        Seconds (>= 0); 0 takes the last sample alone.
+
+    Returns
+    -------
+    dict
+        ``{parameter name: mean}``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> run = SimpleNamespace(t=[0.0, 1.0, 2.0, 3.0], estimates=[[0.0], [1.0], [2.0], [4.0]], parameter_names=("m",))
+    >>> final_estimates(run, 1.0), final_estimates(run, 0.0)
+    ({'m': 3.0}, {'m': 4.0})
+    """
+    mask = final_window(result.t, window)
+    estimates = np.asarray(result.estimates, dtype=float)
+    means = estimates[mask].mean(axis=0)
+    return {name: float(value) for name, value in zip(result.parameter_names, means)}

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import math
 from collections.abc import Callable
@@ -41,9 +43,8 @@ def _json_ready(value):
 
 
 def claim_dict(claim) -> dict:
-    """A :class:`~robotadapt.study.records.Claim` as its ``metrics.json`` entry."""
-    return {"source": claim.source, "statement": claim.statement, "thesis_value": claim.thesis_value,
-            "measured_value": claim.measured_value, "verdict": claim.verdict, "explanation": claim.explanation}
+    """A :class:`~robotadapt.study.records.Claim` as its ``metrics.json`` entry (every field, by name)."""
+    return dataclasses.asdict(claim)
 
 
 def scenario_metrics(output: ScenarioOutput) -> dict:

@@ -57,9 +57,20 @@ class Claim:
     thesis_value : str
     measured_value : str
     verdict : str
-        ``"reproduced"``, ``"partly reproduced"`` or ``"not reproduced"``.
+        ``"reproduced"`` (within the claim's tolerance of the thesis's number),
+        ``"exceeded"`` (an improvement factor above its tolerance band) or
+        ``"not reproduced"`` (below it, outside it for a value, or the run failed).
     explanation : str
         Why it differs, where it does.
+    run : str
+        The run the claim judges, e.g. ``"adaptive_augmented"`` (``""``: none named).
+    settings : str
+        What the run was measured with: ``"shipped"`` (the scenario's own settings) or, e.g.,
+        ``"tuned search: best feasible"`` (a point of the tuner's search, see ``link``).
+    tolerance : str
+        The band a measured value must fall in to be reproduced, e.g. ``"x80 to x125"``.
+    link : str
+        Where the settings of a searched point are recorded (a search record's path), or ``""``.
     """
 
     source: str
@@ -68,6 +79,10 @@ class Claim:
     measured_value: str
     verdict: str
     explanation: str = ""
+    run: str = ""
+    settings: str = "shipped"
+    tolerance: str = ""
+    link: str = ""
 
 
 @dataclass(frozen=True)
