@@ -114,6 +114,8 @@ def test_thesis_gains_follow_the_envelope_rule():
     zeta, ts, tol = 0.707, 1.0, 0.02
     wn = -math.log(tol * math.sqrt(1 - zeta**2)) / zeta / ts
     for name in SCENARIOS:
+        if name == "noise-robustness":  # beyond the thesis: newer laws with their own gains (docs/control.md)
+            continue
         for controller in resolve(config.load(name)).controllers:
             assert controller.gains.kp == pytest.approx((wn**2,) * 2, rel=1e-12)
             assert controller.gains.kv == pytest.approx((2 * zeta * wn,) * 2, rel=1e-12)

@@ -164,7 +164,8 @@ class Registry:
 
 # --- controller kinds: one entry per control law ------------------------------------------
 CONTROLLER_KINDS = Registry("controller kind")
-"""Control laws a scenario's ``[controllers.NAME] kind`` may name; ``adaptive`` in meta."""
+"""Control laws a scenario's ``[controllers.NAME] kind`` may name; ``adaptive`` in meta, and ``sliding`` for
+the laws with Slotine-Li's gains (``lambda``, ``kd``) and no ``psi``."""
 
 CONTROLLER_KINDS.add("computed_torque", "robotadapt.control:ComputedTorque",
                      "computed torque with the model's M, V, G (thesis eq 3.11)", adaptive=False)
@@ -174,20 +175,20 @@ CONTROLLER_KINDS.add("spong_ortega", "robotadapt.control:SpongOrtegaAdaptive",
 CONTROLLER_KINDS.add("craig", "robotadapt.control:CraigAdaptive",
                      "Craig's adaptive computed torque (thesis eq 3.21-3.27)", adaptive=True)
 CONTROLLER_KINDS.add("slotine_li", "robotadapt.control:SlotineLi",
-                     "Slotine-Li passivity-based adaptive control", adaptive=True)
+                     "Slotine-Li passivity-based adaptive control", adaptive=True, sliding=True)
 
 # --- newer adaptation laws ------------------------------------------------------------------
 # Laws newer than the thesis (issue 13, docs/control.md "Newer adaptation laws"); all build on
 # Slotine-Li's control (gains lambda_, kd) and read no acceleration.
 CONTROLLER_KINDS.add("composite", "robotadapt.control:CompositeSlotineLi",
                      "composite adaptation: Slotine-Li plus a filtered prediction-error term (Slotine & Li 1989)",
-                     adaptive=True)
+                     adaptive=True, sliding=True)
 CONTROLLER_KINDS.add("concurrent_learning", "robotadapt.control:ConcurrentLearning",
                      "concurrent learning on a stack of recorded filtered data (Chowdhary & Johnson 2010)",
-                     adaptive=True)
+                     adaptive=True, sliding=True)
 CONTROLLER_KINDS.add("consistent", "robotadapt.control:ConsistentSlotineLi",
                      "physically consistent natural adaptation on the pseudo-inertia manifold (Lee, Kwon & Park 2018)",
-                     adaptive=True, model="chain")
+                     adaptive=True, sliding=True, model="chain")
 
 # --- parameter sets: named numbers a scenario's [plant] / model may start from -----------
 PARAMETER_SETS = Registry("parameter set")
@@ -362,10 +363,16 @@ STUDY_KINDS.add("mismatch", "robotadapt.sam._mismatch_kind:MISMATCH",
                 "the SAM's simple model identified from the 3R plant's open- and closed-loop data, and the "
                 "residual force on x that no parameter of it absorbs (the thesis's model mismatch)")
 
+# --- noise-robustness study (issue 13) ------------------------------------------------------
+STUDY_KINDS.add("noise-robustness", "robotadapt.config._noise_study:NOISE_ROBUSTNESS",
+                "adaptive laws under force-transducer and encoder noise: tracking, drift, payload estimate, "
+                "roughness (Monte Carlo)")
+
 # --- simulation backends ------------------------------------------------------------------
 BACKENDS = Registry("simulation backend")
 """Where :func:`robotadapt.sim.simulate` runs its loop: each target has the signature of
-``robotadapt.sim.simulate._simulate_structured``."""
+``robotadapt.sim.simulate._simulate_structured``. The default (``backend=None``) is
+:func:`robotadapt.sim.backend.choose_backend`'s: native where a C compiler is found, JAX otherwise."""
 
 BACKENDS.add("jax", "robotadapt.sim.simulate:_simulate_structured",
              "the loop as one compiled JAX scan (differentiable, vmap-able)")

@@ -34,8 +34,10 @@ from .. import registry
 from ..errors import ConfigError, ModelError
 from ._fields import declaration, declared, default_of, field_table, fields_to_dict, read_field, read_fields, \
     record_schema
+from ._laws import OPTIONS as LAW_OPTIONS, is_sliding, read_options
 from ._reader import _MISSING, Reader
 from ._robots import ROBOT_KEYS, RobotSpec, checked_chain, is_robot_table, link_names, read_robot
+from ..reference._transducer_kind import FilterSpec, TransducerSpec, check_reference_kind, read_transducer
 
 GRAVITY_MODES = ("as-derived", "balanced")
 """Plant gravity: ``as-derived`` (the arm's own gravity) or ``balanced`` (counterweighted, ``G = 0``)."""
@@ -655,7 +657,7 @@ class GainSpec:
 
 def _gains(reader: Reader, kind: str, n: int) -> GainSpec:
     context = {"n": n}
-    if kind == "slotine_li":
+    if is_sliding(kind):
         spec = GainSpec(lambda_=read_field(reader, "lambda_", declaration(GainSpec, "lambda_"), context=context),
                         kd=read_field(reader, "kd", declaration(GainSpec, "kd"), context=context))
         reader.finish()
@@ -703,6 +705,11 @@ class AdaptationSpec:
                             by_name=True, fill=math.inf)
     sigma: float = declared(0.0, "number", "sigma-modification leakage", unit="1/s", nonnegative=True)
     dead_zone: float = declared(0.0, "number", "no adaptation while |E1| is below it", nonnegative=True)
+    e_modification: float = declared(0.0, "number", "e-modification nu: leakage nu |E1| (Narendra & Annaswamy 1987)",
+                                     nonnegative=True)
+    sigma_radius: float = declared(0.0, "number", "switching sigma: no sigma leakage within this distance of the "
+                                                  "nominal estimate, full beyond twice it (0: fixed sigma)",
+                                   nonnegative=True)
     regressor_signals: str = declared("measured", "string", "motion the regressor is evaluated on",
                                       choices=REGRESSOR_SIGNALS)
     initial_estimate: tuple | None = declared(None, "numbers", "p_hat(0)", length="k", by_name=True,
@@ -719,9 +726,9 @@ def _adaptation(reader: Reader, names: tuple[str, ...], kind: str, n: int, robot
     context = {"n": n, "k": len(names), "names": names}
     gamma = read_field(reader, "gamma", replace(declaration(AdaptationSpec, "gamma"), scalar_ok=robot),
                        context=context)
-    if kind == "slotine_li":
+    if is_sliding(kind):
         if reader.has("psi"):
-            raise reader.error("psi", "no psi for slotine_li (its sliding surface uses gains.lambda)")
+            raise reader.error("psi", f"no psi for {kind} (its sliding surface uses gains.lambda)")
         reader.raw("psi", None)
         psi = None
     else:
@@ -790,6 +797,8 @@ class ControllerSpec:
     gains: GainSpec = declared(kind="table", doc="[controllers.gains]", schema={})
     adaptation: AdaptationSpec | None = declared(None, "table", "[controllers.adaptation] (adaptive kinds)",
                                                  schema={})
+    options: object | None = declared(None, "table", "[controllers.options] (composite, concurrent_learning: "
+                                                     "robotadapt.config._laws)", schema={})
     robot: RobotSpec | None = None
 
     def chain(self):
@@ -823,6 +832,8 @@ class ControllerSpec:
         data["gains"] = self.gains.to_dict()
         if self.adaptation is not None:
             data["adaptation"] = self.adaptation.to_dict()
+        if self.options is not None:
+            data["options"] = self.options.to_dict()
         return data
 
 
@@ -921,9 +932,11 @@ def _robot_controller(reader: Reader, plant: PlantSpec, name: str, kind: str) ->
         except ModelError as error:
             raise _prefixed(error, adaptation_reader, "adapt") from None
         adaptation = _adaptation(adaptation_reader, names, kind, plant.n_dof, True, adapt)
+    options = read_options(reader, kind, plant.n_dof)
     reader.finish()
     return ControllerSpec(name=name, kind=kind, model=model, parameter_set=None, parameters=MappingProxyType({}),
-                          gravity=gravity, gravity_nominal=None, gains=gains, adaptation=adaptation, robot=robot)
+                          gravity=gravity, gravity_nominal=None, gains=gains, adaptation=adaptation, options=options,
+                          robot=robot)
 
 
 def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
@@ -945,9 +958,11 @@ def _controller(reader: Reader, plant: PlantSpec) -> ControllerSpec:
     adaptation_reader = _adaptation_table(reader, kind)
     adaptation = None if adaptation_reader is None else _adaptation(
         adaptation_reader, tuple(handler.parameter_names), kind, plant.n_dof, False)
+    options = read_options(reader, kind, plant.n_dof)
     reader.finish()
     return ControllerSpec(name=name, kind=kind, model=model, parameter_set=parameter_set, parameters=parameters,
-                          gravity=gravity, gravity_nominal=gravity_nominal, gains=gains, adaptation=adaptation)
+                          gravity=gravity, gravity_nominal=gravity_nominal, gains=gains, adaptation=adaptation,
+                          options=options)
 
 
 # ------------------------------------------------------------------------------------------
@@ -1091,6 +1106,7 @@ class Scenario:
     outputs: OutputSpec = declared(kind="table", doc="[outputs]", schema={})
     analysis: AnalysisSpec = declared(kind="table", doc="[analysis]", schema={})
     study: object | None = declared(kind="table", doc="the study kind's table", schema={})
+    transducer: TransducerSpec | None = declared(None, "table", "[transducer] (operator-force references)", schema={})
     source: str = field(default="", compare=False)
 
     def to_dict(self) -> dict:
@@ -1100,6 +1116,8 @@ class Scenario:
                 "simulation": self.simulation.to_dict()}
         if self.noise is not None:
             data["noise"] = self.noise.to_dict()
+        if self.transducer is not None:
+            data["transducer"] = self.transducer.to_dict()
         if self.events:
             data["events"] = [event.to_dict() for event in self.events]
         if self.controllers:
@@ -1148,6 +1166,10 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
     reference = _reference(root.table("reference", required=True), plant)
     simulation = _simulation(root.table("simulation"), plant.n_dof)
     noise = _noise(root.table("noise"), plant.n_dof)
+    transducer_reader = root.table("transducer")
+    if transducer_reader is not None:
+        check_reference_kind(transducer_reader, reference.kind)
+    transducer = read_transducer(transducer_reader)
     events = _events(root.tables("events"), simulation.duration, plant)
     controller_readers = root.tables("controllers")
     outputs = _outputs(root.table("outputs"))
@@ -1183,8 +1205,8 @@ def parse_scenario(data: Mapping, source: str) -> Scenario:
         raise root.error("analysis.best_fit", "an adaptive controller to compare with the best fit (or best_fit = false)")
     root.finish()
     scenario = Scenario(**values, thesis_case=thesis_case, plant=plant, reference=reference, simulation=simulation,
-                        noise=noise, events=events, controllers=controllers, outputs=outputs, analysis=analysis,
-                        study=study, source=source)
+                        noise=noise, transducer=transducer, events=events, controllers=controllers, outputs=outputs,
+                        analysis=analysis, study=study, source=source)
     _check_memory(scenario, source)
     return scenario
 
@@ -1241,7 +1263,10 @@ def json_schema() -> dict:
                   "anyOf": [{"enum": [*registry.CONTROLLER_MODELS.names(), "plant"]},
                             {"type": "object", "properties": robot, "additionalProperties": False}]},
         "gains": record_schema(GainSpec),
-        "adaptation": record_schema(AdaptationSpec)}, required_keys=("name", "kind", "gains"))
+        "adaptation": record_schema(AdaptationSpec),
+        "options": {"description": declaration(ControllerSpec, "options").doc, "type": "object",
+                    "properties": _merged(LAW_OPTIONS.items()), "additionalProperties": False}},
+        required_keys=("name", "kind", "gains"))
     head = record_schema(Scenario, {"base": {"description": "a built-in scenario or a file this one starts from",
                                              "type": "string"}}, required_keys=())
     head["properties"] = {key: value for key, value in head["properties"].items()
@@ -1249,6 +1274,7 @@ def json_schema() -> dict:
     tables = {
         "scenario": head, "plant": plant, "reference": reference,
         "simulation": record_schema(SimulationSpec), "noise": record_schema(NoiseSpec),
+        "transducer": record_schema(TransducerSpec, {"filter": record_schema(FilterSpec)}),
         "events": {"type": "array", "items": record_schema(EventSpec)},
         "controllers": {"type": "array", "items": controller},
         "outputs": record_schema(OutputSpec), "analysis": record_schema(AnalysisSpec),
@@ -1277,8 +1303,10 @@ def field_reference() -> str:
     for record, title in ((SimulationSpec, "[simulation]"), (NoiseSpec, "[noise]"), (EventSpec, "[[events]]"),
                           (ControllerSpec, "[[controllers]]"), (GainSpec, "[controllers.gains]"),
                           (AdaptationSpec, "[controllers.adaptation]"), (OutputSpec, "[outputs]"),
-                          (AnalysisSpec, "[analysis]")):
+                          (AnalysisSpec, "[analysis]"), (TransducerSpec, "[transducer]"),
+                          (FilterSpec, "[transducer.filter]")):
         parts.append(field_table(record, title))
+    parts += [field_table(record, f'[controllers.options] of kind = "{kind}"') for kind, record in LAW_OPTIONS.items()]
     parts += [field_table(study_kind(kind).fields, f'[{study_kind(kind).table}] of kind = "{kind}"')
               for kind in registry.STUDY_KINDS.names()]
     parts.append(field_table(Suite, "[suite]"))

@@ -27,29 +27,16 @@ from scipy import signal
 from ..errors import ConfigError
 from ._trajectory import is_traced
 
-MINI45_RANGE = 290.0
-"""Calibrated range of the ATI Mini45 in its SI-290-10 calibration, ``F_x, F_y`` (N)."""
-
-MINI45_RESOLUTION = 0.125
-"""ATI Mini45 SI-290-10 resolution on ``F_x, F_y``, 1/8 N (ATI's published typical figure)."""
-
-TYPICAL_WHITE_STD = MINI45_RESOLUTION
-"""Default white-noise standard deviation (N): the Mini45's resolution read as one sigma."""
-
-TYPICAL_QUANTUM = 2.0 * MINI45_RANGE / 2**16
-"""Default quantum (N): a 16-bit converter over the +-290 N range, 8.85e-3 N."""
-
-TYPICAL_COLOURED_STD = 0.05
-"""Default coloured-noise standard deviation (N); a chosen typical value (no datasheet figure)."""
-
-TYPICAL_COLOURED_TIME_CONSTANT = 0.05
-"""Default correlation time of the coloured noise (s); a chosen typical value."""
-
-TYPICAL_DRIFT_STD = 0.01
-"""Default drift intensity (N per sqrt(s)): 0.1 N of random-walk drift after 100 s; chosen."""
-
-TYPICAL_LAG_TIME_CONSTANT = 1.0 / (2.0 * np.pi * 500.0)
-"""Default lag time constant (s): a 500 Hz first-order bandwidth (a typical DAQ filter); chosen."""
+from ._datasheet import (  # noqa: F401 -- the datasheet figures are part of this module's namespace
+    MINI45_RANGE,
+    MINI45_RESOLUTION,
+    TYPICAL_COLOURED_STD,
+    TYPICAL_COLOURED_TIME_CONSTANT,
+    TYPICAL_DRIFT_STD,
+    TYPICAL_LAG_TIME_CONSTANT,
+    TYPICAL_QUANTUM,
+    TYPICAL_WHITE_STD,
+)
 
 
 def _leaf(value, name, low=0.0, high=None, unit=""):

@@ -255,15 +255,28 @@ class OperatorForce:
 
     push_patterns = staticmethod(_push_patterns)
 
+    @staticmethod
+    def _profile(spec):
+        from ..reference import push_pattern
+
+        return push_pattern([(p.start, p.duration, list(p.force)) for p in spec.pushes], shape=spec.shape)
+
     def build(self, spec, simulation, plant=None):
         """The admittance trajectory of a :class:`~robotadapt.config.ReferenceSpec` (the hand's task map, not ``plant``'s)."""
-        from ..reference import push_pattern
         from ._push import sam_admittance
 
-        profile = push_pattern([(p.start, p.duration, list(p.force)) for p in spec.pushes], shape=spec.shape)
-        return sam_admittance(profile, duration=simulation.duration, dt=simulation.dt, k_f=spec.k_f,
+        return sam_admittance(self._profile(spec), duration=simulation.duration, dt=simulation.dt, k_f=spec.k_f,
                               q0=list(spec.start), x_range=spec.x_range, filter_bandwidth=spec.filter_bandwidth,
                               admittance_mass=spec.admittance_mass)
+
+    def build_online(self, spec, simulation, transducer=None, filter=None):
+        """The same admittance generated inside the loop from a transducer's readings (a ``[transducer]`` scenario)."""
+        from ._push import sam_online_admittance
+
+        return sam_online_admittance(self._profile(spec), duration=simulation.duration, dt=simulation.dt,
+                                     transducer=transducer, filter=filter, k_f=spec.k_f, q0=list(spec.start),
+                                     x_range=spec.x_range, filter_bandwidth=spec.filter_bandwidth,
+                                     admittance_mass=spec.admittance_mass)
 
 
 OPERATOR_FORCE = OperatorForce()

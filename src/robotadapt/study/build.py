@@ -17,12 +17,14 @@ import numpy as np
 
 from .. import registry
 from ..config import Scenario, Suite
+from ..config._laws import NEWER_KINDS, build_law, is_sliding
 from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
 from ..control.gains import design_pd_gains, require_spr
 from ..errors import ConfigError
 from ..model.linear import LinearParameterModel
 from ..reference import sinusoids
 from ..reference._polynomial import waypoints_for_run
+from ..reference._transducer_kind import online_reference
 from ..sim import MeasurementNoise, SensorOptions, Workspace, payload_schedule
 from ..sim.events import ParameterSchedule
 
@@ -82,7 +84,7 @@ def resolve_controller(scenario: Scenario, spec, index: int | None = None):
     plant = scenario.plant
     gains = resolve_gains(spec.gains, plant.n_dof, f"{where}.gains")
     adaptation = spec.adaptation
-    if adaptation is not None and spec.kind != "slotine_li":
+    if adaptation is not None and not is_sliding(spec.kind):
         psi = tuple(v / 2.0 for v in gains.kv) if adaptation.psi is None else adaptation.psi
         try:
             require_spr(gains.kp, gains.kv, psi, joint_names=plant.coordinate_names)
@@ -145,6 +147,8 @@ def build_reference(scenario: Scenario):
     if spec.kind == "sinusoids":
         return sinusoids(np.asarray(spec.amplitude), np.asarray(spec.frequency), np.asarray(spec.phase),
                          np.asarray(spec.offset), duration=simulation.duration, dt=simulation.dt)
+    if scenario.transducer is not None:
+        return online_reference(spec, simulation, *scenario.transducer.build(simulation.dt))
     return registry.REFERENCE_KINDS.load(spec.kind).build(spec, simulation, build_plant(scenario))
 
 
@@ -262,7 +266,10 @@ def build_controller(scenario: Scenario, spec):
     if spec.kind == "computed_torque":
         return ComputedTorque(model, np.asarray(gains.kp), np.asarray(gains.kv))
     law = AdaptationLaw(np.asarray(adaptation.gamma), lower=np.asarray(adaptation.lower),
-                        upper=np.asarray(adaptation.upper), sigma=adaptation.sigma, dead_zone=adaptation.dead_zone)
+                        upper=np.asarray(adaptation.upper), sigma=adaptation.sigma, dead_zone=adaptation.dead_zone,
+                        e_modification=adaptation.e_modification, sigma_radius=adaptation.sigma_radius)
+    if spec.kind in NEWER_KINDS:
+        return build_law(spec.kind, model, gains, adaptation, law, spec.options)
     initial = None if adaptation.initial_estimate is None else np.asarray(adaptation.initial_estimate)
     if spec.kind == "slotine_li":
         return SlotineLi(model, np.asarray(gains.lambda_), np.asarray(gains.kd), law, initial_estimate=initial,
