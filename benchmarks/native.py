@@ -29,11 +29,9 @@ import json
 import os
 import re
 import subprocess
-import sys
 import tempfile
 import time
 import timeit
-from pathlib import Path
 
 import numpy as np
 
@@ -176,15 +174,9 @@ def first_run_times():
     second with what the first one left: the traced loop and the library, so it neither traces
     nor compiles.
     """
-    with tempfile.TemporaryDirectory() as cache:
-        environment = {**os.environ, "ROBOTADAPT_CACHE_DIR": cache, "PYTHONPATH": str(Path(__file__).parent.parent)}
-        figures = []
-        for _ in range(2):
-            output = subprocess.run([sys.executable, "-c", _FIRST_RUN], env=environment, check=True,
-                                    capture_output=True, text=True).stdout
-            measured = json.loads(output.strip().splitlines()[-1])
-            figures.append(measured["first"] - measured["steady"])
-    return figures[0], figures[1]
+    from benchmarks.run import cold_and_cached
+
+    return cold_and_cached(_FIRST_RUN)
 
 
 def batches(ra, sizes, duration_of, threads=None, backend="native"):

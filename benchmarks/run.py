@@ -153,7 +153,14 @@ def compile_times(quick: bool) -> tuple[float, float]:
     The first process starts with an empty persistent cache, the second with the cache the
     first one filled.
     """
-    script = _COMPILE_SCRIPT.format(duration=3.0 if quick else None)
+    return cold_and_cached(_COMPILE_SCRIPT.format(duration=3.0 if quick else None))
+
+
+def cold_and_cached(script: str) -> tuple[float, float]:
+    """``script``'s ``first - steady`` seconds in two fresh processes: an empty cache directory, then the one it left.
+
+    ``script`` prints, as its last line, a JSON object with ``first`` and ``steady`` (s).
+    """
     with tempfile.TemporaryDirectory() as cache:
         environment = {**os.environ, "ROBOTADAPT_CACHE_DIR": cache, "PYTHONPATH": str(Path(__file__).parent.parent)}
         figures = []

@@ -27,7 +27,6 @@ from robotadapt import study as runner
 from robotadapt.sam import _claims as claim_rules
 from robotadapt.sam._gravity import augmented_simple_model, sam_gravity_basis, sam_gravity_parameter
 from robotadapt.sim.result import SimulationResult
-from robotadapt.study import metrics as study_metrics
 from robotadapt.study.records import RunRecord
 
 X = np.linspace(0.3, 2.0, 18)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 import robotadapt as ra
@@ -79,6 +78,12 @@ RESIDUAL_RTOL = 1e-10
 """A least-squares fit's rms residual is a difference of nearly equal numbers (the data and the fit):
 its rounding is relative to the data, which the metrics do not record, so it is held to 1e-10
 relative to itself (measured: 2.2e-12 on thesis-case1-balanced, where the rest agrees to 1e-13)."""
+FIT = "summary."
+FIT_RTOL = 1e-8
+"""An identification study's summary (``thesis-mismatch``: fitted parameters, standard errors, residual
+curves) is least squares over the runs' logs: the fits' condition numbers (up to ~1e5 on the closed-loop
+logs of a 0.6 s run) amplify the trajectories' 1e-14 rounding, measured 1.4e-10; the runs' own metrics
+keep RTOL."""
 
 
 def _relative_differences(got, expected, path="", scale=0.0):
@@ -143,13 +148,16 @@ def assert_same_metrics(name, overrides, out):
     differences = list(_relative_differences(got, expected))
     assert differences
     assert _statuses(got) == _statuses(expected) and _statuses(expected)
-    residuals = [item for item in differences if RESIDUAL in item[0]]
-    others = [item for item in differences if RESIDUAL not in item[0]]
-    path, largest = max(others, key=lambda item: item[1])
+    fits = [item for item in differences if item[0].startswith(FIT)]
+    residuals = [item for item in differences if RESIDUAL in item[0] and not item[0].startswith(FIT)]
+    others = [item for item in differences if RESIDUAL not in item[0] and not item[0].startswith(FIT)]
+    path, largest = max(others, key=lambda item: item[1], default=("(no run metrics)", 0.0))
     print(f"\n{name}: largest native-vs-JAX relative metric difference {largest:.2e} at {path}"
-          + (f"; least-squares residuals {max(r for _, r in residuals):.2e}" if residuals else ""))
+          + (f"; least-squares residuals {max(r for _, r in residuals):.2e}" if residuals else "")
+          + (f"; identification summary {max(r for _, r in fits):.2e}" if fits else ""))
     assert largest <= RTOL, (path, largest)
     assert all(r <= RESIDUAL_RTOL for _, r in residuals), max(residuals, key=lambda item: item[1])
+    assert all(r <= FIT_RTOL for _, r in fits), max(fits, key=lambda item: item[1])
 
 
 @pytest.mark.slow   # four controllers compiled on each backend: ~80 s on the shared machine
@@ -160,16 +168,15 @@ def test_a_short_thesis_run_has_the_same_metrics_on_both_backends(tmp_path):
 
 @pytest.mark.slow
 @needs_compiler
-@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.xfail(
-    reason="the mismatch study's fit statistics (standard errors, residuals) derive from least-squares "
-           "residuals of a 0.6 s run and amplify the 1e-14 trajectory differences to 1.4e-10 (open)", strict=False))
-    if name == "thesis-mismatch" else name for name in builtin_names()])
+@pytest.mark.parametrize("name", builtin_names())
 def test_every_builtin_scenario_has_the_same_metrics_and_status_on_both_backends(name, tmp_path):
     from robotadapt.config import load
 
     scenario = load(name)
     if not getattr(scenario, "controllers", None):
         pytest.skip(f"{name} is a suite or runs no closed loop (its members are tested by name)")
+    if name == "noise-robustness":
+        pytest.skip("its runs take online references (the measured force), which run on JAX on either backend")
     events = scenario.events
     # Shortened to keep the test minutes long; the first event (the payload step) moved inside.
     overrides = {"simulation.duration": 0.6}

@@ -24,7 +24,7 @@ import numpy as np
 from ..sim.result import SimulationResult
 from . import _graphs
 from ._program import LoopProgram, _First, sample_steps
-from ._errors import NativeUnavailable, UnsupportedOperation
+from ._errors import UnsupportedOperation
 
 _sim = importlib.import_module("robotadapt.sim.simulate")
 _batch = importlib.import_module("robotadapt.sim.batch")

@@ -41,8 +41,6 @@ from ..config._fields import declared, fields_to_dict, read_fields
 from ..errors import ConfigError
 
 from ._datasheet import (
-    MINI45_RANGE,
-    MINI45_RESOLUTION,
     TYPICAL_COLOURED_STD,
     TYPICAL_COLOURED_TIME_CONSTANT,
     TYPICAL_DRIFT_STD,
