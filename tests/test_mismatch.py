@@ -107,13 +107,16 @@ def test_a_mismatch_study_takes_no_events_and_only_the_sam_plant():
         loads(robot)
 
 
-def test_final_estimates_are_the_sums_of_the_last_estimates():
-    columns = {"estimate_Izz1+Iyy2": np.array([1.0, 80.0]), "estimate_m1*Lc1^2": np.array([2.0, 32.0]),
-               "estimate_m2": np.array([3.0, 40.0]), "estimate_m3": np.array([4.0, 12.5]),
-               "estimate_theta_g": np.array([0.0, 100.0])}
-    assert mismatch._final_estimates(columns) == {INERTIA: 112.0, MASS: 52.5, "theta_g": 100.0}
+def test_final_estimates_are_the_sums_of_the_window_means():
+    # Three samples at t = 0, 1, 2 s; a 1 s window holds the last two, so each estimate is their mean.
+    columns = {"t": np.array([0.0, 1.0, 2.0]),
+               "estimate_Izz1+Iyy2": np.array([1.0, 70.0, 90.0]), "estimate_m1*Lc1^2": np.array([2.0, 30.0, 34.0]),
+               "estimate_m2": np.array([3.0, 38.0, 42.0]), "estimate_m3": np.array([4.0, 12.0, 13.0]),
+               "estimate_theta_g": np.array([0.0, 90.0, 110.0])}
+    assert mismatch._final_estimates(columns, 1.0) == {INERTIA: 112.0, MASS: 52.5, "theta_g": 100.0}
+    assert mismatch._final_estimates(columns, 0.0) == {INERTIA: 124.0, MASS: 55.0, "theta_g": 110.0}  # last sample
     del columns["estimate_m3"]
-    assert mismatch._final_estimates(columns) is None
+    assert mismatch._final_estimates(columns, 1.0) is None
 
 
 def test_open_loop_excitation_outside_the_reach_is_refused():

@@ -377,7 +377,7 @@ def test_final_estimates_are_window_means_beside_the_last_sample(study):
              if "data-key" in attrs and "data-value" in attrs}
     run = study.output("case3-step").runs["adaptive"]
     t, estimates = np.asarray(run.result.t), np.asarray(run.result.estimates)
-    window = writer.DEFAULT_FINAL_WINDOW_S      # the fixture's configuration has no analysis.payload_window
+    window = 0.5      # the fixture's configuration has no analysis.payload_window: its declared default, 0.5 s
     kept = t >= t[-1] - window
     assert 1 < kept.sum() < t.size
     for k, name in enumerate(run.result.parameter_names):

@@ -174,8 +174,14 @@ def read_transducer(reader) -> TransducerSpec | None:
     return spec
 
 
-def _force_driven_kinds() -> list:
-    """The reference kinds generated from a handle force (their handlers have ``build_online``)."""
+def force_driven_kinds() -> list:
+    """The reference kinds generated from a handle force (their handlers have ``build_online``).
+
+    Examples
+    --------
+    >>> force_driven_kinds()
+    ['operator-force']
+    """
     from .. import registry
 
     return [name for name in registry.REFERENCE_KINDS.names()
@@ -184,7 +190,7 @@ def _force_driven_kinds() -> list:
 
 def check_reference_kind(reader, reference_kind: str) -> None:
     """A :class:`ConfigError` unless the reference kind is generated from a measured force (e.g. ``operator-force``)."""
-    kinds = _force_driven_kinds()
+    kinds = force_driven_kinds()
     if reference_kind not in kinds:
         raise reader.error(None, f"a reference generated from a measured force ([reference] kind = "
                                  f"{' or '.join(repr(k).replace(chr(39), chr(34)) for k in kinds)}) for a "
@@ -216,5 +222,5 @@ def online_reference(reference_spec, simulation, transducer=None, filter=None):
     handler = registry.REFERENCE_KINDS.load(reference_spec.kind)
     if not hasattr(handler, "build_online"):
         raise ConfigError(f"reference kind {reference_spec.kind!r} is not generated from a force, so no transducer "
-                          f"can measure it; force-driven kinds: {', '.join(_force_driven_kinds())}")
+                          f"can measure it; force-driven kinds: {', '.join(force_driven_kinds())}")
     return handler.build_online(reference_spec, simulation, transducer=transducer, filter=filter)

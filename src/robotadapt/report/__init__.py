@@ -11,8 +11,8 @@ draws on the Agg canvas and never touches pyplot's global state.
 * :func:`figure_map` -- the figure map (numbers, captions, units) of a scenario's
   publication, looked up in :data:`robotadapt.registry.FIGURE_MAPS`.
 * :func:`run_dynamic_terms`, :func:`run_cartesian_paths`, :func:`terms_along` -- the data
-  behind the per-run figures, as plain arrays; :func:`cartesian_error` and
-  :func:`error_envelope` -- the data of the error overlay;
+  behind the per-run figures, as plain arrays; :func:`error_envelope` -- the error overlay's
+  running maximum (of :func:`robotadapt.sim.metrics.cartesian_error` and the joint errors);
 * :func:`final_estimates`, :func:`final_window` -- a run's final estimate: the mean over its
   last ``analysis.payload_window`` seconds, not the last sample.
 
@@ -26,7 +26,6 @@ from .data import (
     LINE_POINTS,
     MODEL_COMPARISON_KEYS,
     TERM_POINTS,
-    cartesian_error,
     error_envelope,
     final_estimates,
     final_window,
@@ -49,7 +48,7 @@ def __getattr__(name):
 
 
 __all__ = [
-    "ENVELOPE_WIDTH_S", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "cartesian_error", "error_envelope",
+    "ENVELOPE_WIDTH_S", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS", "error_envelope",
     "final_estimates", "final_window", "model_comparison_series", "run_cartesian_paths", "run_dynamic_terms",
     "sample_indices", "terms_along", *_WRITER_NAMES,
 ]

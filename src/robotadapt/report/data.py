@@ -33,7 +33,7 @@ FORCE_UNITS = {"revolute": "N m", "prismatic": "N"}
 """Unit of the generalized force (and of ``V_i``, ``G_i``) of a coordinate, by joint kind."""
 
 __all__ = ["COORDINATE_UNITS", "ENVELOPE_WIDTH_S", "FORCE_UNITS", "LINE_POINTS", "MODEL_COMPARISON_KEYS", "TERM_POINTS",
-           "cartesian_error", "check_model_comparison", "coordinate_unit", "error_envelope", "final_estimates",
+           "check_model_comparison", "coordinate_unit", "error_envelope", "final_estimates",
            "final_window", "inertia_unit", "model_comparison_series",
            "run_cartesian_paths", "run_dynamic_terms", "sample_indices", "terms_along"]
 
@@ -104,18 +104,6 @@ def error_envelope(t, error, width: float = ENVELOPE_WIDTH_S) -> np.ndarray:
     if size < 2:
         return magnitude
     return maximum_filter1d(magnitude, size=size, axis=0, mode="nearest")
-
-
-def cartesian_error(run) -> np.ndarray:
-    """The end-effector position error ``|p(q_d) - p(q)|`` (m) of a run at every sample, shape (N,).
-
-    Its maximum is the run's ``max_cartesian_error_m`` (the positions come from
-    :func:`robotadapt.dynamics.kinematics.end_effector_position` of the plant, as in the metrics).
-    """
-    result = run.result
-    actual = np.asarray(_batched_end_effector(run.plant, np.asarray(result.q)))
-    desired = np.asarray(_batched_end_effector(run.plant, np.asarray(result.q_desired)))
-    return np.linalg.norm(desired - actual, axis=-1)
 
 
 def check_model_comparison(series, scenario: str = "") -> None:

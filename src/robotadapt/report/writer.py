@@ -12,15 +12,17 @@ import equinox as eqx
 import numpy as np
 
 from .._io import write_text_atomic
+from ..config import AnalysisSpec
+from ..config._fields import default_of
 from ..errors import ConfigError
 from ..model.base import AbstractModel
 from ..registry import FIGURE_MAPS
+from ..sim.metrics import cartesian_error
 from ..sim.result import STATUS_MESSAGES, STATUS_OK
 from ..study.records import RunRecord, ScenarioOutput
 from . import figures as fig
 from .data import (
     ENVELOPE_WIDTH_S,
-    cartesian_error,
     check_model_comparison,
     coordinate_unit,
     error_envelope,
@@ -46,8 +48,6 @@ VERDICT_MEANINGS = (
 """The verdict rules the report states above the claims table."""
 SEARCH_RECORDS = "searches"
 """Folder of the report into which the search records that claims link to are copied."""
-DEFAULT_FINAL_WINDOW_S = 0.5
-"""The final-estimate window (s) of a scenario whose configuration has no ``analysis.payload_window``."""
 
 DYNAMIC_TERMS_MAX_DOF = 3
 """Arms with more coordinates get a commanded-force figure per run instead of the controller-model-against-plant
@@ -366,7 +366,7 @@ def metrics_tables(output: ScenarioOutput) -> list[Table]:
 
 
 def final_window_s(output: ScenarioOutput) -> float:
-    """The final-estimate window (s) of a scenario: ``analysis.payload_window``, else :data:`DEFAULT_FINAL_WINDOW_S`.
+    """The final-estimate window (s) of a scenario: ``analysis.payload_window``, else that field's default.
 
     Examples
     --------
@@ -376,7 +376,7 @@ def final_window_s(output: ScenarioOutput) -> float:
     """
     analysis = output.config.get("analysis") if isinstance(output.config, dict) else None
     window = analysis.get("payload_window") if isinstance(analysis, dict) else None
-    return float(DEFAULT_FINAL_WINDOW_S if window is None else window)
+    return float(default_of(AnalysisSpec, "payload_window") if window is None else window)
 
 
 def runs_table(output: ScenarioOutput) -> Table:
@@ -666,7 +666,7 @@ def _error_overlay(output, colours, figures, events) -> FigureBlock | None:
         index = sample_indices(t, event_times=event_times)
         envelopes = {"coordinates": error_envelope(t, np.asarray(run.result.error))[index]}
         if cartesian:
-            envelopes["cartesian"] = error_envelope(t, cartesian_error(run))[index]
+            envelopes["cartesian"] = error_envelope(t, cartesian_error(run.result, run.plant))[index]
         series.append((key, t[index], envelopes, colours[key]))
     figure = fig.figure_error_overlay(series, names, kinds, events=events,
                                       title=f"Tracking errors of every run, log scale · {output.name}")

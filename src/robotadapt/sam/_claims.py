@@ -36,9 +36,10 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from ..study.build import true_payload_change
 from ..study.metrics import combine, final_estimates, identifiable_combinations
 from ._data import GRAVITY_PARAMETER_NAME, TABLE_4_1_TRUE, TABLE_4_2_ESTIMATED, THESIS_PUSHES
-from ._gravity import sam_gravity_parameter
+from ._gravity import plant_gravity_parameter
 from ._models import simple_parameters
 
 VALUE_TOLERANCE = 0.10
@@ -166,14 +167,6 @@ def _augmented(scenario, run_name, run) -> bool:
     return run is not None and run.metrics.get("model") == "sam-simple-augmented"
 
 
-def _plant_gravity_parameter(scenario) -> float:
-    """The plant's own ``theta_g`` (kg m): ``m1 Lc1 + m2 (R - Lc2)`` of its parameters; 0 on the balanced plant."""
-    plant = scenario.plant
-    if plant.gravity == "balanced":
-        return 0.0
-    return sam_gravity_parameter(dict(plant.parameters), plant.R, plant.Z, plant.branch)
-
-
 def _window(scenario) -> float:
     return float(scenario.analysis.payload_window)
 
@@ -220,7 +213,7 @@ def run_note(scenario, run_name: str, run) -> str:
         return ("As-derived plant: this run's simple model has no gravity term, so the constrained arm's horizontal "
                 "gravity force (several hundred N: +518 N at x = 0.5 m, -239 N at x = 2.0 m) acts on the x row as an "
                 "unmodelled disturbance.")
-    plant_theta = _plant_gravity_parameter(scenario)
+    plant_theta = plant_gravity_parameter(scenario.plant)
     text = (f"As-derived plant: this run's augmented model carries the x row's gravity force exactly in form, "
             f"theta_g f_A(x), with the plant's theta_g = {plant_theta:.4g} kg m; the remaining mismatch is the "
             f"simple model's inertia and Coriolis terms")
@@ -365,7 +358,7 @@ def _reach_text(scenario, runs, record, claimed) -> str:
     "Not reached" is said of the search (its points), never of the law.
     """
     base = _completed(runs, BASELINE).metrics["max_cartesian_error_m"]
-    true = _true_payload_change(scenario)
+    true = true_payload_change(scenario)
 
     def factor(point):
         return _ratio(base, point["metrics"]["max_cartesian_error_m"])
@@ -396,13 +389,6 @@ def _reach_text(scenario, runs, record, claimed) -> str:
                            f"(a result of this search, not a bound on the law).")
     return text + (f" No evaluated point reached x{claimed:g} ({record.get('evaluated', '?')} points; a result of "
                    f"this search, not a bound on the law).")
-
-
-def _true_payload_change(scenario) -> float | None:
-    events = [event for event in getattr(scenario, "events", ()) if event.kind == "payload" and event.mass is not None]
-    if not events:
-        return None
-    return float(events[0].mass) - float(scenario.plant.parameters["m3"])
 
 
 def _is_shipped(best, run) -> bool:

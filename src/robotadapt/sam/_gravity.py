@@ -138,3 +138,25 @@ def augmented_simple_model(params: Mapping[str, float] | None = None, *, gravity
     """
     base = sam.simple_parameter_model(params, L2=Z, g=g)
     return AugmentedModel(base, [sam_gravity_basis(R, Z, branch, g)], [float(gravity_nominal)])
+
+
+def plant_gravity_parameter(plant) -> float:
+    """The ``theta_g`` (kg m) of a SAM plant spec's own parameters and geometry; 0 when it has no gravity.
+
+    Parameters
+    ----------
+    plant : PlantSpec
+        A ``sam-complex`` plant (``parameters``, ``R``, ``Z``, ``branch``, ``effective_g``): a balanced
+        plant (``effective_g = 0``) has no gravity force to model.
+
+    Examples
+    --------
+    >>> from robotadapt import config
+    >>> round(plant_gravity_parameter(config.load("thesis-case3").plant), 3)
+    104.355
+    >>> plant_gravity_parameter(config.load("thesis-case3-balanced").plant)
+    0.0
+    """
+    if plant.effective_g == 0.0:
+        return 0.0
+    return sam_gravity_parameter(dict(plant.parameters), plant.R, plant.Z, plant.branch)

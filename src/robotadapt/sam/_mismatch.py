@@ -34,11 +34,14 @@ import numpy as np
 from .._io import write_text_atomic
 from ..errors import ConfigError, ModelError
 from ..dynamics.terms import gravity_vector, inverse_dynamics
+from ..config import AnalysisSpec
+from ..config._fields import default_of
 from ..identify import FitResult, fit, load_log, prepare, read_columns
+from ..study.metrics import final_window
 from .. import sam
 from ._data import COORDINATES as SAM_COORDINATES  # the log's column names of either model's coordinates
 from ._data import GRAVITY_PARAMETER_NAME, SIMPLE_PARAMETER_NAMES
-from ._gravity import augmented_simple_model, sam_gravity_parameter
+from ._gravity import augmented_simple_model, plant_gravity_parameter, sam_gravity_parameter
 
 SIMPLE_BASE = ("Izz1+Iyy2+m1*Lc1^2", "m2+m3")
 """The simple model's base parameters (eq 2.9's two sums), as :func:`robotadapt.identify.fit` names them."""
@@ -215,16 +218,18 @@ class MismatchStudy:
         plt.close(figure)
 
 
-def _final_estimates(columns) -> dict | None:
-    """The sums (and ``theta_g``) of an adaptive log's last ``estimate_<name>`` values; None without them."""
+def _final_estimates(columns, window: float) -> dict | None:
+    """The sums (and ``theta_g``) of an adaptive log's final estimates: ``estimate_<name>`` averaged over its last
+    ``window`` seconds (:func:`robotadapt.study.metrics.final_window`, as the claims and the report); None without them."""
     estimates = {name: columns.get(f"estimate_{name}") for name in SIMPLE_PARAMETER_NAMES}
     if any(value is None for value in estimates.values()):
         return None
-    last = _sums([float(estimates[name][-1]) for name in SIMPLE_PARAMETER_NAMES])
+    mask = final_window(np.asarray(columns["t"], dtype=float), window)
+    final = _sums([float(np.mean(np.asarray(estimates[name], dtype=float)[mask])) for name in SIMPLE_PARAMETER_NAMES])
     gravity = columns.get(f"estimate_{GRAVITY_PARAMETER_NAME}")
     if gravity is not None:
-        last[GRAVITY_PARAMETER_NAME] = float(gravity[-1])
-    return last
+        final[GRAVITY_PARAMETER_NAME] = float(np.mean(np.asarray(gravity, dtype=float)[mask]))
+    return final
 
 
 def mismatch_study(log=None, *, params=sam.TABLE_4_1_TRUE, plant=None, augmented=None, true_gravity=None,
@@ -236,7 +241,8 @@ def mismatch_study(log=None, *, params=sam.TABLE_4_1_TRUE, plant=None, augmented
     log : path or DataFrame, optional
         Plant data in ``(theta1, x)``; default :func:`open_loop_log` of ``plant``. A closed-loop
         ``robotadapt run`` log with ``estimate_<name>`` columns also adds the row
-        ``"estimates at log end"`` (the last estimates: what adaptation ends at).
+        ``"estimates at log end"`` (the estimates averaged over the last ``analysis.payload_window``: what
+        adaptation ends at).
     params : mapping
         The plant's SAM parameters (the "Table 4.1 true" row).
     plant : AbstractModel, optional
@@ -273,7 +279,7 @@ def mismatch_study(log=None, *, params=sam.TABLE_4_1_TRUE, plant=None, augmented
               "identified (simple)": dict(simple.base),
               "identified (augmented)": dict(augmented.base)}
     if log is not None:
-        last = _final_estimates(read_columns(log))
+        last = _final_estimates(read_columns(log), default_of(AnalysisSpec, "payload_window"))
         if last is not None:
             tables["estimates at log end"] = last
     # Residuals on the fit's own (prepared) samples, binned over x.
@@ -648,7 +654,7 @@ def run_mismatch_study(scenario, reference, *, progress=None, step: int = 0, tot
     excitation = {"duration": options.duration, "rate": options.rate, "x_range": options.x_range,
                   "q_noise": options.q_noise, "tau_noise": options.tau_noise, "seed": options.seed}
     data, gravity_x = open_loop_data(plant, centres, **excitation)
-    true_gravity = sam_gravity_parameter(params, spec.R, spec.Z, spec.branch) if spec.effective_g != 0.0 else 0.0
+    true_gravity = plant_gravity_parameter(spec)
     common = {"params": params, "plant": plant, "true_gravity": true_gravity, "edges": edges, "gravity_x": gravity_x,
               "augmented": augmented_simple_model(sam.TABLE_4_2_ESTIMATED, R=spec.R, Z=spec.Z, branch=spec.branch,
                                                   g=spec.g)}
@@ -660,7 +666,7 @@ def run_mismatch_study(scenario, reference, *, progress=None, step: int = 0, tot
     final = {}
     for name, columns in logs.items():
         studies[name] = mismatch_study(pd.DataFrame(columns), **common)
-        last = _final_estimates(columns) if name in adaptive else None
+        last = _final_estimates(columns, scenario.analysis.payload_window) if name in adaptive else None
         if last is not None:
             final[name] = last
     true = {**_sums(sam.simple_parameters(params)), GRAVITY_PARAMETER_NAME: true_gravity}

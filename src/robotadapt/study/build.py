@@ -157,6 +157,27 @@ def payload_link(scenario: Scenario, event) -> int:
     return -1 if event.link is None else scenario.plant.link_names.index(event.link)
 
 
+def true_payload_change(scenario: Scenario) -> float | None:
+    """The payload-mass change (kg) of a registered plant's first payload event, ``None`` without one.
+
+    The mass before it is the plant model's ``payload_mass`` (the SAM's hand mass ``m3``); a
+    robot plant's payload is a body of its own, so its change is the event's mass.
+
+    Examples
+    --------
+    >>> from robotadapt import config
+    >>> true_payload_change(config.load("thesis-case3")), true_payload_change(config.load("thesis-case2"))
+    (215.0, None)
+    """
+    events = [event for event in scenario.events if event.kind == "payload" and event.mass is not None]
+    if not events:
+        return None
+    if scenario.plant.robot is not None:
+        return float(events[0].mass)
+    before = registry.PLANT_MODELS.load(scenario.plant.model).payload_mass(scenario.plant.parameters)
+    return float(events[0].mass) - float(before)
+
+
 def build_schedule(scenario: Scenario, plant) -> ParameterSchedule | None:
     """The plant's parameter schedule of the payload events, or ``None`` without events.
 

@@ -42,16 +42,15 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from .. import registry
 from ..config.schema import Push
 from ..dynamics.kinematics import end_effector_position
 from ..errors import ConfigError
 from ..reference._transducer import SOSFilter
-from ..reference._transducer_kind import online_reference
+from ..reference._transducer_kind import force_driven_kinds, online_reference
 from ..sim.batch import Run, simulate_batch, structure_key
 from ..sim.events import MeasurementNoise
 from ..sim.status import Status
-from .build import build_controller, build_plant, build_run_options, build_schedule
+from .build import build_controller, build_plant, build_run_options, build_schedule, true_payload_change
 from .metrics import payload_weights
 from .records import ScenarioOutput
 from .sections import StudyFigure, StudyLine, StudyPanel, StudySection, StudyTable
@@ -159,17 +158,11 @@ def _identity_like(filter_):
     return None
 
 
-def _true_change(scenario) -> float:
-    """The true payload change across the first event (kg)."""
-    initial = registry.PLANT_MODELS.load(scenario.plant.model).payload_mass(scenario.plant.parameters)
-    return float(scenario.events[0].mass - initial)
-
-
 def _check(scenario) -> None:
-    if scenario.reference.kind != "operator-force":
+    if scenario.reference.kind not in force_driven_kinds():
         raise ConfigError(f"scenario {scenario.name!r}: the noise-robustness study generates its reference from "
-                          f"the measured operator force; give [reference] kind = \"operator-force\" "
-                          f"(got {scenario.reference.kind!r})")
+                          f"the measured operator force; give a force-driven [reference] kind "
+                          f"({', '.join(force_driven_kinds())}; got {scenario.reference.kind!r})")
     if scenario.plant.robot is not None or not scenario.events or scenario.events[0].kind != "payload":
         raise ConfigError(f"scenario {scenario.name!r}: the noise-robustness study measures the payload estimate "
                           f"of a registered plant model: give [plant] model and a [[events]] kind = \"payload\"")
@@ -412,7 +405,7 @@ def run_noise_robustness(scenario, reference, *, progress=None, step: int = 0, t
     total = total or len(scenario.controllers)
     plant = build_plant(scenario)
     coordinates = tuple(plant.coordinate_names)
-    true_change = _true_change(scenario)
+    true_change = true_payload_change(scenario)
     laws = {}
     for offset, spec in enumerate(scenario.controllers):
         if progress:

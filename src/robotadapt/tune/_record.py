@@ -15,8 +15,7 @@ feasible one break most often, or, when none of them breaks one, the end of a fr
 range where the best feasible point sits (``None`` when neither). The records of the
 built-in scenarios are shipped in ``robotadapt/config/builtin/tuned/<scenario>.<controller>.json``;
 :func:`shipped_search` reads one. :func:`search_record` builds a record from the rows of a tune
-(plain dicts), and :func:`write_record` writes it; ``robotadapt tune`` writes ``DIR/search.json``;
-:func:`shipped_record` turns it into the record of a scenario that ships its best point.
+(plain dicts), and :func:`write_record` writes it; ``robotadapt tune`` writes ``DIR/search.json``.
 
 This module imports only the standard library, so the claims (:mod:`robotadapt.sam._claims`)
 can read the records without importing JAX.
@@ -234,25 +233,6 @@ def search_record(*, scenario: str, controller: str, command: str, constraints: 
     }
     record.update(extra or {})
     return record
-
-
-def shipped_record(record: dict) -> dict:
-    """A copy of a tune's record for a scenario that now ships its best feasible point (``shipped`` := it).
-
-    Examples
-    --------
-    >>> record = {"shipped": {"overrides": {"k": 1.0}}, "best_feasible": {"overrides": {"k": 2.0}}}
-    >>> shipped_record(record)["shipped"]
-    {'overrides': {'k': 2.0}}
-    """
-    if not record.get("best_feasible"):
-        raise ValueError(f"the tune of {record.get('scenario')} / {record.get('controller')} found no feasible "
-                         f"point, so there is nothing to ship; widen the ranges or the budget")
-    out = dict(record)
-    out["tuned_from"] = record.get("shipped")
-    out["shipped"] = record["best_feasible"]
-    out["shipped_is"] = "the best feasible point of this search (the built-in scenario ships it)"
-    return out
 
 
 def write_record(path, record: dict) -> Path:
