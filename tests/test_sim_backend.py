@@ -183,3 +183,25 @@ def test_every_builtin_scenario_has_the_same_metrics_and_status_on_both_backends
     if events:
         overrides["events[0].time"] = 0.3
     assert_same_metrics(name, overrides, tmp_path)
+
+
+def test_the_summary_line_names_the_backends_that_ran_and_why():
+    from robotadapt.native import NativeUnavailable
+
+    def refuse():
+        raise NativeUnavailable("operation 'foo' has no C translation")
+
+    backends.forget_backends_used()
+    try:
+        assert backends.run_on_backend("native", "C compiler found", explicit=False, native=lambda: "c",
+                                       jax=lambda: "x") == "c"
+        with pytest.warns(UserWarning, match="using the JAX backend: operation 'foo'"):
+            assert backends.run_on_backend("native", "C compiler found", explicit=False, native=refuse,
+                                           jax=lambda: "x") == "x"
+        line = backends.describe_backend()
+        assert line == ("robotadapt: simulation backend native: C compiler found; "
+                        "jax: operation 'foo' has no C translation")
+        with pytest.raises(NativeUnavailable):          # asked for explicitly: no fallback
+            backends.run_on_backend("native", "requested", explicit=True, native=refuse, jax=lambda: "x")
+    finally:
+        backends.forget_backends_used()

@@ -73,11 +73,12 @@ def add_backend_option(parser) -> None:
 
 
 def announce_backend(backend, quiet: bool) -> None:
-    """Print the one line saying which simulation backend ran and why, with the summary of a finished command.
+    """Print the one line saying which simulation backends ran and why, with the summary of a finished command.
 
     On stdout, where the summary goes (stderr is the progress bar's and the errors'), after the
-    work: a command that stops on bad input prints its one error line and nothing else; nothing
-    when ``quiet``.
+    work (:func:`robotadapt.sim.backend.describe_backend`: the backends the runs used, e.g. JAX
+    for online references): a command that stops on bad input prints its one error line and
+    nothing else; nothing when ``quiet``.
     """
     if not quiet:
         from ..sim.backend import describe_backend
@@ -134,12 +135,13 @@ def run(args) -> int:
     """Run ``args.scenario`` into ``args.out``; returns the exit status."""
     from ..pipeline import run_to_directory
 
-    from ..sim.backend import set_default_backend
+    from ..sim.backend import forget_backends_used, set_default_backend
     from ..sim.cache import enable_compilation_cache
 
     enable_compilation_cache()            # before building: references and metrics compile JAX programs too
     config = load(args.scenario, overrides_of(args))
     set_default_backend(args.backend)     # the study's simulate() calls use it
+    forget_backends_used()                # the summary names what this command's runs used
     progress = ProgressBar() if args.progress and not args.quiet else None
 
     def log(line: str) -> None:

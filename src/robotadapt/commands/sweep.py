@@ -136,6 +136,9 @@ def handle(args) -> int:
         raise ConfigError(f"--out {args.out!r}: exists and is not a directory; give a new or existing directory "
                           f"for the sweep's results")
     spec = load_sweep(args.sweep)
+    from ..sim.backend import forget_backends_used
+
+    forget_backends_used()   # the summary names what this sweep's runs used (in this process)
     update, close = _progress_bar(args.progress and not args.quiet)
     try:
         with _client(args) as client:

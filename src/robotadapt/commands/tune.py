@@ -116,6 +116,9 @@ def handle(args) -> int:
             constraints[name] = getattr(args, name)
     if args.baseline:
         options["baseline_controller"] = args.baseline
+    from ..sim.backend import forget_backends_used
+
+    forget_backends_used()   # the summary names what this tune's runs used (in this process)
     bar = _Bar() if args.progress and not args.quiet else None
     try:
         with _client(args) as client:

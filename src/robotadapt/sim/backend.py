@@ -24,7 +24,7 @@ from ..errors import ConfigError
 from ..registry import BACKENDS
 
 ENVIRONMENT_VARIABLE = "ROBOTADAPT_BACKEND"
-_state: dict = {"default": None}
+_state: dict = {"default": None, "used": {}}
 
 
 def _known(name, where: str) -> str:
@@ -87,15 +87,65 @@ def choose_backend(requested: str | None = None) -> tuple[str, str]:
 
 
 def describe_backend(requested: str | None = None) -> str:
-    """The one line saying which backend runs and why (what ``robotadapt run/sweep`` print).
+    """The one line saying which backend runs and why: the backends that ran in this process, if any did.
+
+    What ``robotadapt run/sweep/tune`` print after their work. Before any run it is the choice
+    (:func:`choose_backend`); after runs it is what :func:`run_on_backend` recorded, so runs
+    that went to JAX (online references, traced inputs, a fallback) are named with their reason.
 
     Examples
     --------
+    >>> forget_backends_used()
     >>> describe_backend("jax")
     'robotadapt: simulation backend jax: requested'
+    >>> run_on_backend("jax", "online reference", explicit=False, native=None, jax=lambda: 1)
+    1
+    >>> describe_backend("jax")
+    'robotadapt: simulation backend jax: online reference'
+    >>> forget_backends_used()
     """
-    name, why = choose_backend(requested)
-    return f"robotadapt: simulation backend {name}: {why}"
+    used = _state["used"]
+    if not used:
+        name, why = choose_backend(requested)
+        return f"robotadapt: simulation backend {name}: {why}"
+    return "robotadapt: simulation backend " + "; ".join(f"{name}: {why}" for name, why in used.items())
+
+
+def forget_backends_used() -> None:
+    """Clear the record of the backends that ran in this process (:func:`describe_backend`)."""
+    _state["used"].clear()
+
+
+def run_on_backend(name: str, why: str, *, explicit: bool, native, jax):
+    """Call ``native()`` or ``jax()`` for a chosen backend and record which ran and why.
+
+    ``name`` and ``why`` come from :func:`choose_backend` (or the caller's reason for JAX, e.g.
+    an online reference). A native call that was not asked for explicitly falls back to
+    ``jax()`` when the native backend cannot serve it (:func:`with_fallback`, one warning line);
+    an explicit one raises.
+
+    Returns
+    -------
+    What the call that ran returned.
+    """
+    if name == "jax":
+        out = jax()
+    elif explicit:
+        out = native()
+    else:
+        fell_back = []
+
+        def report(line):
+            import warnings
+
+            fell_back.append(line)
+            warnings.warn(line, stacklevel=4)
+
+        out = with_fallback(native, jax, report=report)
+        if fell_back:
+            name, why = "jax", fell_back[0].removeprefix("robotadapt: using the JAX backend: ")
+    _state["used"].setdefault(name, why)
+    return out
 
 
 def with_fallback(native, fallback, *args, report=None, **kwargs):

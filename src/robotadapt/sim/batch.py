@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ModelError
-from .backend import choose_backend
+from .backend import choose_backend, run_on_backend
 from .cache import enable_compilation_cache
 from ..limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
@@ -257,7 +257,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         raise ModelError(f"layout must be 'scalar' or 'stacked', got {layout!r}")
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise ModelError(f"threads must be a positive integer, got {threads!r}")
-    name, _ = choose_backend(backend)
+    name, why = choose_backend(backend)
     substeps = _sim._substeps(substeps)
     if batch_size is not None and int(batch_size) < len(runs):
         raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
@@ -279,7 +279,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         raise ModelError(f"block_size must be a positive integer or None, got {block_size!r}")
     count = len(prepared)
     if backend is None and online:
-        name = "jax"       # what only the JAX path serves
+        name, why = "jax", "an online reference (generated in the loop from the measured force) runs on JAX"
     if name == "native" and online:
         from ..native._errors import UnsupportedOperation
 
@@ -312,14 +312,10 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
             outputs.append(out)
         return outputs
 
-    if name == "jax":
-        outputs = blocks(run_jax, batch_size or count)
-    elif backend is not None:
-        outputs = blocks(run_native, count)        # the C loop has no compiled batch length: no padding
-    else:   # the default: a NativeUnavailable comes while building the program, before any run
-        from .backend import with_fallback
-
-        outputs = with_fallback(lambda: blocks(run_native, count), lambda: blocks(run_jax, batch_size or count))
+    # The C loop has no compiled batch length (no padding); a NativeUnavailable comes while building the
+    # program, before any run.
+    outputs = run_on_backend(name, why, explicit=backend is not None, native=lambda: blocks(run_native, count),
+                             jax=lambda: blocks(run_jax, batch_size or count))
     out = jax.tree.map(lambda *leaves: np.concatenate(leaves)[:count] if isinstance(leaves[0], np.ndarray)
                        else leaves[0], *outputs)
     if summary is None:

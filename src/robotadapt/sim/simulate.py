@@ -36,7 +36,7 @@ from ._structure import (  # noqa: F401 -- re-exported: sim.batch and the tests 
     split_parts,
     split_structure,
 )
-from .backend import choose_backend
+from .backend import choose_backend, run_on_backend
 from .cache import enable_compilation_cache
 from .events import MeasurementNoise, ParameterSchedule
 from ..limits import check_run_size
@@ -462,22 +462,21 @@ def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=
     True
     """
     substeps = _substeps(substeps)
-    name, _ = choose_backend(backend)   # an unknown name is a ConfigError listing the known ones
-    if backend is None and (isinstance(reference, OnlineAdmittance) or not _concrete(
-            (plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, seed, workspace))):
-        name = "jax"                    # traced inputs (the backend that transforms) and online references
+    name, why = choose_backend(backend)   # an unknown name is a ConfigError listing the known ones
+    if backend is None and isinstance(reference, OnlineAdmittance):
+        name, why = "jax", "an online reference (generated in the loop from the measured force) runs on JAX"
+    elif backend is None and not _concrete(
+            (plant, controller, reference, schedule, noise, sensor, torque_limit, divergence_bound, seed, workspace)):
+        name, why = "jax", "traced inputs (jax.grad, jit, vmap) run on JAX, the backend that transforms"
     arguments = prepare(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
                         torque_limit=torque_limit, divergence_bound=divergence_bound, seed=seed, workspace=workspace)
     check_size(arguments, substeps, max_memory_gb=max_memory_gb, max_substeps=max_substeps)
     enable_compilation_cache()
     plant_rest, controller_rest, splits = split_parts(arguments[0], arguments[1])
     loop_arguments = (plant_rest, controller_rest, splits, *arguments[2:], substeps)
-    if name == "jax" or backend is not None:
-        result = BACKENDS.load(name)(*loop_arguments)
-    else:
-        from .backend import with_fallback
-
-        result = with_fallback(BACKENDS.load(name), BACKENDS.load("jax"), *loop_arguments)
+    result = run_on_backend(name, why, explicit=backend is not None,
+                            native=lambda: BACKENDS.load("native")(*loop_arguments),
+                            jax=lambda: BACKENDS.load("jax")(*loop_arguments))
     if check:
         result.raise_for_status()
         if isinstance(reference, OnlineAdmittance):
