@@ -25,8 +25,10 @@ needs_compiler = pytest.mark.skipif(not has_compiler(), reason="no C compiler (c
 def clean_default(monkeypatch):
     monkeypatch.delenv(backends.ENVIRONMENT_VARIABLE, raising=False)
     backends.set_default_backend(None)
+    backends.forget_backends_used()     # describe_backend names what ran: start each test with nothing run
     yield
     backends.set_default_backend(None)
+    backends.forget_backends_used()
 
 
 def test_choice_order_requested_then_process_default_then_environment_then_compiler(monkeypatch):
