@@ -87,7 +87,7 @@ def test_the_builtin_study_loads_and_round_trips():
 
 
 def test_even_cycles_are_the_time_reversed_negation():
-    from robotadapt.study.noise import cycle_pushes
+    from robotadapt.sam._spec import cycle_pushes
 
     pushes = [Push(0.5, 2.5, (20.0, -30.0)), Push(3.5, 2.5, (-30.0, 0.0)), Push(6.5, 2.5, (10.0, 35.0))]
     period = 10.0

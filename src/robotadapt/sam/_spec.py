@@ -24,6 +24,7 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -225,6 +226,34 @@ def _push_patterns() -> dict:
     return {"thesis": tuple(Push(float(s), float(d), (float(f[0]), float(f[1]))) for s, d, f in THESIS_PUSHES)}
 
 
+def cycle_pushes(pushes, duration: float, cycles: int) -> tuple:
+    """The pushes of ``cycles`` cycles of ``duration`` (s): odd cycles the given pushes, even ones their
+    time-reversed negation (a push ``(s, d, f)`` becomes ``(T - s - d, d, -f)`` within the cycle).
+
+    A push's bell is symmetric in time, so an even cycle's force is ``-F(T - t)``: the
+    admittance's radial motion ``x' = -k_f f_y`` retraces the odd cycle's path back to its
+    start.
+
+    Examples
+    --------
+    >>> from robotadapt.config.schema import Push
+    >>> [(p.start, p.force) for p in cycle_pushes([Push(0.5, 2.5, (20.0, -30.0))], 10.0, 2)]
+    [(0.5, (20.0, -30.0)), (17.0, (-20.0, 30.0))]
+    """
+    from ..config.schema import Push
+
+    result = []
+    for cycle in range(cycles):
+        offset = cycle * duration
+        for push in pushes:
+            if cycle % 2 == 0:
+                result.append(Push(offset + push.start, push.duration, tuple(push.force)))
+            else:
+                result.append(Push(offset + duration - push.start - push.duration, push.duration,
+                                   tuple(-f for f in push.force)))
+    return tuple(result)
+
+
 @dataclass(frozen=True)
 class OperatorForceFields:
     """The fields of ``kind = "operator-force"``: the handle-force admittance of thesis eqs 4.1-4.6."""
@@ -277,6 +306,14 @@ class OperatorForce:
                                      transducer=transducer, filter=filter, k_f=spec.k_f, q0=list(spec.start),
                                      x_range=spec.x_range, filter_bandwidth=spec.filter_bandwidth,
                                      admittance_mass=spec.admittance_mass)
+
+
+    @staticmethod
+    def cycled(spec, duration: float, cycles: int):
+        """The options of ``cycles`` push cycles of ``duration`` (s) each (:func:`cycle_pushes`): the hand
+        retraces its path every second cycle, so a long run repeats the same motion (the
+        ``noise-robustness`` study's drift runs)."""
+        return dataclasses.replace(spec, pushes=cycle_pushes(spec.pushes, duration, cycles))
 
 
 OPERATOR_FORCE = OperatorForce()

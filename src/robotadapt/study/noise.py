@@ -12,9 +12,10 @@ variant of the thesis's law and the newer laws). For each ``[[controllers]]`` la
   others add the scenario's ``[noise]`` (encoder noise) if it has one;
 * each level runs without a filter and with the transducer's filter, ``seeds`` seeds per
   noisy level (one at level 0, which is deterministic);
-* each run lasts ``cycles`` push cycles: the scenario's pushes (its ``[simulation]
-  duration``: thesis case 3 itself), then their time-reversed negation, alternately, so the
-  hand retraces its path and the estimates see the same motion again and again.
+* each run lasts ``cycles`` cycles of the scenario's motion (its ``[simulation] duration``:
+  thesis case 3 itself), repeated by the reference kind's ``cycled`` hook (the operator force:
+  the pushes, then their time-reversed negation, alternately, so the hand retraces its path
+  and the estimates see the same motion again and again).
 
 Per run (:class:`NoiseSummary`, computed inside the compiled batch): over the first cycle the
 largest Cartesian hand error, the RMS error per coordinate and the torque roughness (RMS of
@@ -42,7 +43,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-from ..config.schema import Push
+from .. import registry
 from ..dynamics.kinematics import end_effector_position
 from ..errors import ConfigError
 from ..reference._transducer import SOSFilter
@@ -60,31 +61,6 @@ BAND = (5.0, 95.0)
 
 FILTERS = ("none", "filtered")
 """The two sensor chains of every level: the raw readings, and the readings through the transducer's filter."""
-
-
-def cycle_pushes(pushes, duration: float, cycles: int) -> tuple:
-    """The pushes of ``cycles`` cycles of ``duration`` (s): odd cycles the given pushes, even ones their
-    time-reversed negation (a push ``(s, d, f)`` becomes ``(T - s - d, d, -f)`` within the cycle).
-
-    A push's bell is symmetric in time, so an even cycle's force is ``-F(T - t)``: the
-    admittance's radial motion ``x' = -k_f f_y`` retraces the odd cycle's path back to its
-    start.
-
-    Examples
-    --------
-    >>> [(p.start, p.force) for p in cycle_pushes([Push(0.5, 2.5, (20.0, -30.0))], 10.0, 2)]
-    [(0.5, (20.0, -30.0)), (17.0, (-20.0, 30.0))]
-    """
-    result = []
-    for cycle in range(cycles):
-        offset = cycle * duration
-        for push in pushes:
-            if cycle % 2 == 0:
-                result.append(Push(offset + push.start, push.duration, tuple(push.force)))
-            else:
-                result.append(Push(offset + duration - push.start - push.duration, push.duration,
-                                   tuple(-f for f in push.force)))
-    return tuple(result)
 
 
 @dataclass(frozen=True)
@@ -159,10 +135,11 @@ def _identity_like(filter_):
 
 
 def _check(scenario) -> None:
-    if scenario.reference.kind not in force_driven_kinds():
+    kinds = [kind for kind in force_driven_kinds() if hasattr(registry.REFERENCE_KINDS.load(kind), "cycled")]
+    if scenario.reference.kind not in kinds:
         raise ConfigError(f"scenario {scenario.name!r}: the noise-robustness study generates its reference from "
-                          f"the measured operator force; give a force-driven [reference] kind "
-                          f"({', '.join(force_driven_kinds())}; got {scenario.reference.kind!r})")
+                          f"the measured operator force and repeats its motion; give a force-driven [reference] "
+                          f"kind with a `cycled` hook ({', '.join(kinds)}; got {scenario.reference.kind!r})")
     if scenario.plant.robot is not None or not scenario.events or scenario.events[0].kind != "payload":
         raise ConfigError(f"scenario {scenario.name!r}: the noise-robustness study measures the payload estimate "
                           f"of a registered plant model: give [plant] model and a [[events]] kind = \"payload\"")
@@ -200,13 +177,13 @@ def _runs(scenario, options, plant, controller, schedule, run_options, long_refe
 
 
 def _long_run(scenario, options):
-    """``(simulation, reference spec)`` of the long run: ``cycles`` push cycles of the scenario's duration."""
+    """``(simulation, reference spec)`` of the long run: ``cycles`` cycles of the scenario's motion (the
+    reference kind's ``cycled`` hook, e.g. :meth:`robotadapt.sam._spec.OperatorForce.cycled`)."""
     simulation, reference = scenario.simulation, scenario.reference
     duration = simulation.duration
     long_simulation = dataclasses.replace(simulation, duration=duration * options.cycles)
-    pushes = cycle_pushes(reference.pushes, duration, options.cycles)
-    long_reference = dataclasses.replace(reference, options=dataclasses.replace(reference.options, pushes=pushes))
-    return long_simulation, long_reference
+    cycled = registry.REFERENCE_KINDS.load(reference.kind).cycled(reference.options, duration, options.cycles)
+    return long_simulation, dataclasses.replace(reference, options=cycled)
 
 
 def _summary(scenario, options, spec) -> NoiseSummary:
