@@ -19,7 +19,7 @@ pytest.importorskip("pyarrow")
 from robotadapt import cli
 from robotadapt.config import apply_overrides, expand, load, locate, parse
 from robotadapt.errors import ConfigError
-from robotadapt.tune import Free, ObjectiveFactory, Space, default_space, parse_free, true_payload_change
+from robotadapt.tune import Free, ObjectiveFactory, Space, default_space, parse_free
 from robotadapt.tune._local import Evaluator
 
 BASE = """
@@ -110,14 +110,17 @@ def test_default_space_is_one_gain_per_group_and_psi(base_file):
         default_space(scenario, "computed_torque")
 
 
-def test_true_payload_change_is_the_event_mass_less_the_hand(base_file):
-    from robotadapt.study.build import build_plant, build_schedule
+def test_the_tuners_payload_change_is_the_schedules_change_of_the_plant_masses(base_file):
+    from robotadapt.study.build import build_plant, build_schedule, true_payload_change
 
     scenario = load(str(base_file))
     plant = build_plant(scenario)
-    hand = scenario.plant.parameters["m3"] if hasattr(scenario.plant, "parameters") else None
-    change = true_payload_change(plant, build_schedule(scenario, plant))
-    assert change == pytest.approx(60.0 - (hand if isinstance(hand, float) else 10.0))
+    # Oracle: the plant's link masses (parameters m_<link>) in the built schedule, before and after the event.
+    schedule = build_schedule(scenario, plant)
+    masses = [i for i, name in enumerate(plant.parameter_names) if name.startswith("m_")]
+    values = np.asarray(schedule.values)
+    assert true_payload_change(scenario) == pytest.approx(float(np.sum(values[1, masses] - values[0, masses])))
+    assert true_payload_change(scenario) == pytest.approx(60.0 - 10.0)   # the event's 60 kg less the 10 kg hand
 
 
 @pytest.mark.slow  # the quick variant: about 70 s on the shared 2-core machine (load 8), mostly tracing

@@ -32,7 +32,7 @@ from .._lazy import lazy_namespace
 _EXPORTS = {
     "load_tune_file": "_file",
     **dict.fromkeys(("Evaluator", "refine"), "_local"),
-    **dict.fromkeys(("Objective", "ObjectiveFactory", "true_payload_change"), "_objective"),
+    **dict.fromkeys(("Objective", "ObjectiveFactory"), "_objective"),
     **dict.fromkeys(("Free", "Space", "default_space", "parse_free"), "_space"),
     **dict.fromkeys(("DEFAULT_BUDGET", "Constraints", "TuneResult", "tune"), "_tune"),
     **dict.fromkeys(("search_record", "shipped_search"), "_record"),

@@ -35,27 +35,6 @@ SOFT_BOUND_WIDTH = 0.01
 """Width of the smooth count of samples near a bound, as a fraction of the bounds' span."""
 
 
-def true_payload_change(plant, schedule) -> float | None:
-    """The change of the plant's total mass at the first event (kg), ``None`` without events.
-
-    The masses are the plant parameters named ``m_<link>`` (a chain's inertial parameters,
-    :func:`robotadapt.inertial_parameters`), so a payload event's change is what it adds.
-
-    Examples
-    --------
-    >>> import robotadapt as ra
-    >>> plant = ra.sam.complex_model(ra.sam.TABLE_4_1_TRUE)
-    >>> true_payload_change(plant, None) is None
-    True
-    """
-    if schedule is None or np.shape(schedule.times)[0] == 0:
-        return None
-    masses = [i for i, name in enumerate(plant.parameter_names) if name.startswith("m_")]
-    values = np.asarray(schedule.values)
-    change = float(np.sum(values[1, masses] - values[0, masses]))
-    return change if change != 0.0 else None
-
-
 @dataclass(frozen=True)
 class Objective:
     """Exact metrics, feasibility and smooth surrogate of one run (see the module docstring).

@@ -17,7 +17,7 @@ from ..errors import ConfigError
 from ..sweep.engine import _digest
 from ..sweep.spec import _walk, expand_overrides, resolve_keys
 from ._global import baseline, global_stage
-from ._objective import ObjectiveFactory, true_payload_change
+from ._objective import ObjectiveFactory
 from ._record import point, search_record, write_record
 from ._space import Space, default_space
 
@@ -199,14 +199,14 @@ def tune(scenario, controller: str, out, *, free=None, fixed: dict | None = None
         raise ConfigError(f"tune: baseline {reference_name!r} is not a computed_torque controller of {label}; "
                           f"they are {list(baselines)}")
     reference = baselines[reference_name]
-    from ..study.build import build_plant, build_schedule
+    from ..study.build import build_plant, true_payload_change
 
     plant = build_plant(config)
     names = plant.coordinate_names
     factory = ObjectiveFactory(
         error_scale=float(reference["max_cartesian_error_m"]),
         baseline_roughness=tuple(float(reference[f"torque_roughness_{q}"]) for q in names),
-        payload_change=true_payload_change(plant, build_schedule(config, plant)),
+        payload_change=true_payload_change(config),
         payload_tolerance=float(constraints.payload_tolerance), roughness_factor=float(constraints.roughness_factor),
         bound_limit=float(constraints.bound_limit))
     report = (lambda stage: (lambda done, total: progress(stage, done, total))) if progress else (lambda stage: None)
