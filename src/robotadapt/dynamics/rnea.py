@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 
 from . import _scalar3 as v3
@@ -109,7 +110,7 @@ def _along(vector, axis):
     return vector[2] if axis is _JOINT_AXIS else v3.dot(vector, axis)
 
 
-def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acceleration, sin, cos):
+def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acceleration, sin, cos, keep=None):
     """Generalized forces of a serial chain by recursive Newton-Euler, on scalars.
 
     This is the single implementation behind :func:`rnea`, the mass matrix, the Coriolis
@@ -130,6 +131,10 @@ def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acce
         Linear acceleration of frame {0}; ``-gravity`` folds gravity into the recursion.
     sin, cos : callable
         Trigonometric functions of the scalar type.
+    keep : callable, optional
+        Applied to every link's transform, motion and wrench (a tuple of scalars) as the
+        recursion produces it, and must return equal values: the JAX path passes
+        :func:`stored` so that XLA keeps them instead of recomputing them in every output.
 
     Returns
     -------
@@ -137,7 +142,10 @@ def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acce
         One generalized force per non-fixed link: ``n . axis`` (N m) for a revolute joint,
         ``f . axis`` (N) for a prismatic one.
     """
-    transforms = link_transforms(joint_kinds, geometries, q, sin, cos)
+    if keep is None:
+        keep = tuple
+    transforms = [(tuple(keep(row) for row in rotation), keep(origin))
+                  for rotation, origin in link_transforms(joint_kinds, geometries, q, sin, cos)]
     axes = [joint_axis(geometry) for geometry in geometries]
     rates = iter(zip(qd, qdd))
     omega, omega_dot, accel = v3.ZERO3, v3.ZERO3, tuple(base_acceleration)
@@ -159,6 +167,7 @@ def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acce
             rate, rate_dot = next(rates)
             accel = v3.add(v3.add(accel, v3.cross(v3.scale(2.0, omega), v3.scale(rate, axis))),
                            v3.scale(rate_dot, axis))
+        omega, omega_dot, accel = keep(omega), keep(omega_dot), keep(accel)
         mass, first_moment = pi[0], (pi[1], pi[2], pi[3])
         xx, xy, yy, xz, yz, zz = pi[4:10]
         inertia = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
@@ -183,13 +192,46 @@ def newton_euler(joint_kinds, geometries, link_parameters, q, qd, qdd, base_acce
             n_child = v3.add(v3.matvec(rotation, n_next), v3.cross(origin, f_child))
         else:
             f_child, n_child = v3.ZERO3, v3.ZERO3
-        f_next = v3.add(force, f_child)
-        n_next = v3.add(moment, n_child)
+        f_next = keep(v3.add(force, f_child))
+        n_next = keep(v3.add(moment, n_child))
         if joint_kinds[index] == "revolute":
             forces.append(_along(n_next, axes[index]))
         elif joint_kinds[index] == "prismatic":
             forces.append(_along(f_next, axes[index]))
     return forces[::-1]
+
+
+def stored(reference):
+    """A ``keep`` for :func:`newton_euler` on JAX arrays: each value divided by a run-time 1.0.
+
+    XLA's CPU fusion treats additions, products, sines and cosines as cheap and recomputes
+    them inside every kernel that uses them; through a recursion whose values feed every
+    later link, the copies compound (``jax.jit(rnea)`` of a 6-link chain: about 10 ms per call,
+    docs/performance.md). A division is not cheap, so XLA stores a divided value once. The
+    divisor is ``reference * 0 + 1``, a value XLA does not fold (``x * 0`` is not 0 for every
+    float), exactly 1.0 for finite ``reference``; ``x / 1.0 == x`` exactly, and the
+    scalar evaluation (:mod:`robotadapt.sim.scalarize`) folds it all away.
+
+    Parameters
+    ----------
+    reference : jax.Array
+        A run-time input (a joint coordinate), any shape that broadcasts with the values.
+
+    Returns
+    -------
+    callable
+        ``tuple of arrays -> tuple of arrays``, the same values.
+
+    Examples
+    --------
+    >>> import jax.numpy as jnp
+    >>> keep = stored(jnp.asarray(0.3))
+    >>> [float(v) for v in keep((jnp.asarray(2.0), jnp.asarray(-0.5)))]
+    [2.0, -0.5]
+    """
+    one = reference * 0.0 + 1.0
+    # Constants (a structural 0.0 of the first links) stay Python numbers: nothing to store.
+    return lambda values: tuple(value / one if isinstance(value, jax.Array) else value for value in values)
 
 
 def chain_geometries(chain):
@@ -237,6 +279,7 @@ def rnea_with_parameters(chain, params, q, qd, qdd, *, gravity: bool = True):
         base_acceleration,
         jnp.sin,
         jnp.cos,
+        keep=stored(q[..., 0]) if n else None,
     )
     return stack_last(forces, jnp.broadcast_shapes(q.shape, qd.shape, qdd.shape))
 

@@ -65,12 +65,21 @@ def mass_matrix(model, q, params=None):
     """
     n = model.n_dof
     q = as_coordinates(q, n, "q")
+    params = _params(model, params)
     unit = jnp.eye(n)
+    if q.ndim > 1:
+        # A batch: one pass per column on the batch's own shape. Broadcasting q against the
+        # unit accelerations inside the program (below) makes XLA's CPU fusion recompute the
+        # broadcast recursion in every kernel: 0.75 ms (6-link chain) to 53 ms (UR5) per state
+        # under jax.jit, against 2 us this way (docs/performance.md, "Algorithms").
+        zeros = jnp.zeros_like(q)
+        columns = [model.inverse_dynamics_with(params, q, zeros, jnp.broadcast_to(unit[j], q.shape), gravity=False)
+                   for j in range(n)]
+        return jnp.stack(columns, axis=-1)
+    # One state: every column in one pass over (n, n) arrays, fewer and larger kernels.
     q_columns = jnp.broadcast_to(q[..., None, :], q.shape[:-1] + (n, n))
     # Row j of `columns` is M e_j; M is symmetric, the transpose keeps the convention explicit.
-    columns = model.inverse_dynamics_with(
-        _params(model, params), q_columns, jnp.zeros_like(q_columns), unit, gravity=False
-    )
+    columns = model.inverse_dynamics_with(params, q_columns, jnp.zeros_like(q_columns), unit, gravity=False)
     return jnp.swapaxes(columns, -1, -2)
 
 
