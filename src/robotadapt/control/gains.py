@@ -25,11 +25,12 @@ from types import MappingProxyType
 
 import jax.numpy as jnp
 import numpy as np
-import scipy.linalg
-import scipy.optimize
-import scipy.signal
 
 from ..errors import ConfigError
+
+# scipy is imported by the functions that use it, not here: ``import scipy.signal`` and
+# ``scipy.optimize`` cost about a second, which every command that imports the controllers
+# (``robotadapt run`` of any scenario) would pay although most scenarios never call them.
 
 __all__ = [
     "AdaptationGains",
@@ -130,6 +131,13 @@ def _readonly(array) -> np.ndarray:
 # settling time of the free error response
 
 
+def _brentq(f, a: float, b: float, **tolerances) -> float:
+    """``scipy.optimize.brentq(f, a, b, **tolerances)``, scipy imported on the first call."""
+    from scipy.optimize import brentq
+
+    return brentq(f, a, b, **tolerances)
+
+
 def _free_response(t, zeta: float) -> np.ndarray:
     """``e(t)`` of ``e'' + 2 zeta e' + e = 0``, ``e(0) = 1``, ``e'(0) = 0`` (time in units of 1/wn)."""
     t = np.asarray(t, dtype=float)
@@ -152,12 +160,12 @@ def _exact_factor(zeta: float, tol: float) -> float:
         K = max(math.ceil(-math.log(tol) * beta / (zeta * math.pi)) - 1, 0)
         start = K * math.pi / beta
         zero = (math.atan2(zeta, beta) + (K + 0.5) * math.pi) / beta
-        return scipy.optimize.brentq(lambda t: abs(_free_response(t, zeta)) - tol, start, zero, xtol=1e-14, rtol=1e-15)
+        return _brentq(lambda t: abs(_free_response(t, zeta)) - tol, start, zero, xtol=1e-14, rtol=1e-15)
     # Monotone decay from 1 to 0: bracket and solve e(t) = tol.
     upper = 1.0
     while _free_response(upper, zeta) > tol:
         upper *= 2.0
-    return scipy.optimize.brentq(lambda t: _free_response(t, zeta) - tol, 0.0, upper, xtol=1e-14, rtol=1e-15)
+    return _brentq(lambda t: _free_response(t, zeta) - tol, 0.0, upper, xtol=1e-14, rtol=1e-15)
 
 
 def _settling_factor(zeta: float, tol: float, rule: str) -> float:
@@ -175,7 +183,7 @@ def _fastest_branch_end(tol: float, rule: str) -> tuple[float, float]:
         return 1.0, -math.log(tol)  # tau = -ln(tol)/zeta decreases on all of (0, 1); infimum at 1
     # envelope: d tau / d zeta = 0  <=>  zeta^2/(1 - zeta^2) + ln(1 - zeta^2)/2 = -ln(tol)
     a = -math.log(tol)
-    zeta_star = scipy.optimize.brentq(
+    zeta_star = _brentq(
         lambda z: z * z / (1.0 - z * z) + 0.5 * math.log1p(-z * z) - a, 1e-9, 1.0 - 1e-15, xtol=1e-15
     )
     return zeta_star, _settling_factor(zeta_star, tol, rule)
@@ -192,7 +200,7 @@ def _zeta_from_factor(tau: float, tol: float, rule: str) -> float | None:
     if rule == "simple":
         return -math.log(tol) / tau
     lower = min(-math.log(tol) / tau, zeta_star)  # tau_envelope(zeta) >= -ln(tol)/zeta
-    return scipy.optimize.brentq(lambda z: _settling_factor(z, tol, rule) - tau, lower, zeta_star, xtol=1e-15)
+    return _brentq(lambda z: _settling_factor(z, tol, rule) - tau, lower, zeta_star, xtol=1e-15)
 
 
 def settling_time(damping_ratio, natural_frequency, *, tolerance: float = 0.02, rule: str = "envelope") -> np.ndarray:
@@ -735,7 +743,9 @@ def lyapunov_matrices(kp, kv, psi, Q=None) -> LyapunovMatrices:
     B = np.vstack([np.zeros((n, n)), np.eye(n)])
     C = np.hstack([np.diag(psi), np.eye(n)])
     if P is None:
-        P = scipy.linalg.solve_continuous_lyapunov(A.T, -Q)
+        from scipy.linalg import solve_continuous_lyapunov
+
+        P = solve_continuous_lyapunov(A.T, -Q)
         P = 0.5 * (P + P.T)
     return LyapunovMatrices(
         A=_readonly(A), B=_readonly(B), C=_readonly(C), P=_readonly(P), Q=_readonly(Q),
@@ -909,6 +919,8 @@ def adaptation_gains(regressor, dt: float, kp, kv, psi, *, time_constant: float,
     if len(names) != r:
         raise ConfigError(f"parameter_names has {len(names)} entries but the regressor has {r} columns")
 
+    from scipy.signal import lsim
+
     times = dt * np.arange(K)
     filtered = np.empty_like(samples)
     for i in range(n):
@@ -918,7 +930,7 @@ def adaptation_gains(regressor, dt: float, kp, kv, psi, *, time_constant: float,
         # One copy of joint i's filter per regressor column, started at its steady state.
         system = (np.kron(np.eye(r), a), np.kron(np.eye(r), b), np.kron(np.eye(r), c), np.zeros((r, r)))
         x0 = np.kron(np.eye(r), -np.linalg.solve(a, b)) @ samples[0, i]
-        _, out, _ = scipy.signal.lsim(system, samples[:, i, :], times, X0=x0)
+        _, out, _ = lsim(system, samples[:, i, :], times, X0=x0)
         filtered[:, i, :] = np.reshape(out, (K, r))
     excitation = np.einsum("kij,kil->jl", samples, filtered) / K
     excitation = 0.5 * (excitation + excitation.T)

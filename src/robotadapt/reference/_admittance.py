@@ -19,12 +19,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..errors import ConfigError, ModelError
+from ._cache import cached_arrays
 from ._taskmap import AbstractTaskMap
 from ._trajectory import Trajectory, check_positive, is_traced, sample_count, sample_times
 from ._transducer import AbstractForceFilter, ForceTransducer
 
 SINGULARITY_TOLERANCE = 0.05
 """Default smallest ``|det J|`` accepted along an admittance path (for the SAM, ``d >= 5 cm``)."""
+_OUTPUTS = ("q", "qd", "qdd", "x", "xd", "xdd", "force")
+"""The sampled arrays of :func:`admittance`'s :class:`Trajectory` (besides ``t``), as cached on disk."""
 
 
 class _State(eqx.Module):
@@ -332,6 +335,13 @@ def admittance(task_map: AbstractTaskMap, force: Callable, q0, *, k_f, duration,
         non-finite; the message gives the time and pose. These checks run only when the
         result is concrete: under ``jit`` or ``vmap`` call :func:`check_path` on the result.
 
+    Notes
+    -----
+    The samples of concrete arguments are cached on disk (:mod:`robotadapt.reference._cache`,
+    keyed by every number, the tree structure and the code that computes them): a second
+    process asking for the same trajectory reads the identical arrays instead of tracing the
+    integrator again.
+
     Examples
     --------
     >>> from robotadapt.reference import PushProfile
@@ -341,17 +351,30 @@ def admittance(task_map: AbstractTaskMap, force: Callable, q0, *, k_f, duration,
     >>> round(float(traj.q[-1, 1]), 6)   # x grows by k_f * 30 N * (8/15) * 1 s
     1.12
     """
-    q0, n_samples, low, high = _checked_arguments(task_map, force, q0, k_f, duration, dt, filter_bandwidth,
-                                                  admittance_mass, substeps, q_min, q_max, singularity_tolerance)
-    q, qd, qdd, x, xd, xdd, handle_force, det = _admittance_core(
-        task_map, force, q0, jnp.asarray(k_f, dtype=float), _maybe(filter_bandwidth), _maybe(admittance_mass),
-        n_samples, jnp.asarray(dt, dtype=float), substeps)
-    t = sample_times(n_samples, dt)
-    if not is_traced(q, qd, qdd):
-        found = _violations(np.asarray(t), q, (qd, qdd), det, x, low, high, float(singularity_tolerance))
-        if found is not None:
-            raise ModelError(f"the path {found[1]}")
-    return Trajectory(t, q, qd, qdd, x=x, xd=xd, xdd=xdd, force=handle_force, dt=float(dt))
+
+    def compute():
+        checked_q0, n_samples, low, high = _checked_arguments(
+            task_map, force, q0, k_f, duration, dt, filter_bandwidth, admittance_mass, substeps, q_min, q_max,
+            singularity_tolerance)
+        outputs = _admittance_core(
+            task_map, force, checked_q0, jnp.asarray(k_f, dtype=float), _maybe(filter_bandwidth),
+            _maybe(admittance_mass), n_samples, jnp.asarray(dt, dtype=float), substeps)
+        q, qd, qdd, x, xd, xdd, handle_force, det = outputs
+        if not is_traced(q, qd, qdd):
+            found = _violations(np.asarray(sample_times(n_samples, dt)), q, (qd, qdd), det, x, low, high,
+                                float(singularity_tolerance))
+            if found is not None:
+                raise ModelError(f"the path {found[1]}")
+        return dict(zip(_OUTPUTS, outputs[:-1]))
+
+    # The samples are a pure function of the arguments: a later process reads them from disk (._cache).
+    inputs = (task_map, force, q0, k_f, duration, dt, filter_bandwidth, admittance_mass, substeps, q_min, q_max,
+              singularity_tolerance)
+    samples = {name: jnp.asarray(value) for name, value in
+               cached_arrays("admittance", inputs, _OUTPUTS, compute).items()}
+    t = sample_times(samples["q"].shape[0], dt)
+    return Trajectory(t, samples["q"], samples["qd"], samples["qdd"], x=samples["x"], xd=samples["xd"],
+                      xdd=samples["xdd"], force=samples["force"], dt=float(dt))
 
 
 class OnlineState(eqx.Module):

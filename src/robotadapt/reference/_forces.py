@@ -15,7 +15,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy import interpolate
 
 from ..errors import ConfigError
 from ._names import PUSH_SHAPES
@@ -178,6 +177,8 @@ class SampledForce(eqx.Module):
             raise ConfigError(
                 f"t must be strictly increasing; t[{k}] = {float(t[k])!r} s, t[{k + 1}] = {float(t[k + 1])!r} s"
             )
+        from scipy import interpolate  # here, not at the top: scipy costs a second to import
+
         if kind == "linear":
             coefficients = np.stack([np.diff(force, axis=0) / steps[:, None], force[:-1]])
         elif kind == "pchip":

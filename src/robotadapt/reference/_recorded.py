@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import interpolate
 
 from ..errors import ConfigError
 from ._trajectory import Trajectory, UNIFORM_TOLERANCE
@@ -15,6 +14,8 @@ def _spline(t, y, smoothing, degree):
     Interpolating B-spline of ``degree`` when ``smoothing`` is None, else a cubic smoothing
     spline per column (``lam`` by GCV for ``"gcv"``).
     """
+    from scipy import interpolate  # here, not at the top: scipy costs a second to import
+
     if smoothing is None:
         spline = interpolate.make_interp_spline(t, y, k=degree, axis=0)
         return lambda times, nu: spline(times, nu=nu)

@@ -21,8 +21,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import scipy.linalg
-from scipy import signal
 
 from ..errors import ConfigError
 from ._trajectory import is_traced
@@ -293,6 +291,8 @@ def second_order_low_pass(bandwidth, dt, damping=1.0) -> SOSFilter:
     for name, value, unit in (("bandwidth", bandwidth, "rad/s"), ("damping", damping, "")):
         if is_traced(value) or not (np.isfinite(float(value)) and float(value) > 0):
             raise ConfigError(f"{name} must be a concrete number > 0 {unit}, got {value!r}")
+    from scipy import signal  # here, not at the top: importing scipy.signal costs about a second
+
     w, zeta = float(bandwidth), float(damping)
     b, a = signal.bilinear([w * w], [1.0, 2.0 * zeta * w, w * w], fs=1.0 / dt)
     return SOSFilter(np.concatenate([b / a[0], a / a[0]])[None, :], dt)
@@ -309,6 +309,8 @@ def butterworth(order: int, cutoff, dt) -> SOSFilter:
     if is_traced(cutoff) or not (np.isfinite(float(cutoff)) and 0 < float(cutoff) < nyquist):
         raise ConfigError(f"cutoff must be a concrete frequency in (0, {nyquist:g}) Hz (below Nyquist for "
                           f"dt = {dt:g} s), got {cutoff!r}")
+    from scipy import signal
+
     return SOSFilter(signal.butter(int(order), float(cutoff), fs=1.0 / dt, output="sos"), dt)
 
 
@@ -361,8 +363,10 @@ class KalmanForceFilter(AbstractForceFilter):
         q, r = float(process_std) ** 2, float(measurement_std) ** 2
         self.process_variance, self.measurement_variance = jnp.asarray(q), jnp.asarray(r)
         if initial_covariance is None:
+            from scipy.linalg import solve_discrete_are
+
             a, noise = self.transition_matrices(q, self.dt)
-            initial_covariance = scipy.linalg.solve_discrete_are(a.T, np.array([[1.0], [0.0]]), noise, np.array([[r]]))
+            initial_covariance = solve_discrete_are(a.T, np.array([[1.0], [0.0]]), noise, np.array([[r]]))
         covariance = np.asarray(initial_covariance, dtype=float)
         if covariance.shape != (2, 2) or not np.all(np.isfinite(covariance)) or \
                 np.any(np.linalg.eigvalsh(0.5 * (covariance + covariance.T)) < 0):

@@ -13,7 +13,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import numpy as np
-from scipy.ndimage import maximum_filter1d
 
 from ..dynamics.kinematics import end_effector_position
 from ..errors import ConfigError, ModelError
@@ -103,6 +102,8 @@ def error_envelope(t, error, width: float = ENVELOPE_WIDTH_S) -> np.ndarray:
     size = int(round(width / float(t[1] - t[0]))) + 1
     if size < 2:
         return magnitude
+    from scipy.ndimage import maximum_filter1d  # here: scipy costs the report's data functions a second to import
+
     return maximum_filter1d(magnitude, size=size, axis=0, mode="nearest")
 
 
