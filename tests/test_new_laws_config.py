@@ -6,8 +6,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from robotadapt.config._laws import (OPTIONS, ConcurrentOptions, CompositeOptions, build_law, consistent_bodies,
-                                     is_sliding, read_options)
+from robotadapt.config._laws import (OPTIONS, ConcurrentOptions, CompositeOptions, consistent_bodies, is_sliding,
+                                     read_options)
+from robotadapt.study.build import build_law
 from robotadapt.config._reader import Reader
 from robotadapt.control import AdaptationLaw, CompositeSlotineLi, ConcurrentLearning, ConsistentSlotineLi
 from robotadapt.errors import ConfigError, ModelError

@@ -15,8 +15,8 @@ what is particular to each law is its ``[controllers.options]`` table, a declare
   are all 0 is held fixed (:func:`consistent_bodies`). Bounds, sigma and e-modification do not
   apply to it (its estimates stay physical by construction).
 
-:func:`read_options` reads the table, :func:`build_law` makes the controller. This module
-imports no JAX (the controllers are imported when built).
+:func:`read_options` reads the table; :func:`robotadapt.study.build.build_law` makes the
+controller. This module imports no JAX.
 
 Examples
 --------
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from ._fields import declared, fields_to_dict, read_fields
 
 NEWER_KINDS = ("composite", "concurrent_learning", "consistent")
-"""Controller kinds :func:`build_law` builds."""
+"""Controller kinds :func:`robotadapt.study.build.build_law` builds."""
 
 CRITERIA = ("min_singular_value", "log_det")
 """Data-selection criteria of concurrent learning (:data:`robotadapt.control.concurrent.CRITERIA`)."""
@@ -159,51 +159,3 @@ def consistent_bodies(gamma, n_links: int) -> tuple[tuple[int, ...], tuple[float
             bodies.append(link)
             gains.append(values[0])
     return tuple(bodies), tuple(gains)
-
-
-def build_law(kind: str, model, gains, adaptation, law, options):
-    """The controller of a newer kind from its resolved specs (``gains``, ``adaptation``, ``options``) and ``law``.
-
-    Parameters
-    ----------
-    kind : {"composite", "concurrent_learning", "consistent"}
-    model : AbstractModel
-        The controller's model (a :class:`~robotadapt.Chain` for ``consistent``).
-    gains : GainSpec
-        ``lambda_`` and ``kd``.
-    adaptation : AdaptationSpec
-    law : AdaptationLaw
-        The law of ``adaptation`` (unused by ``consistent``, whose law is per body).
-    options : CompositeOptions, ConcurrentOptions or None
-
-    Returns
-    -------
-    AbstractAdaptiveController
-    """
-    import numpy as np
-
-    from ..errors import ModelError
-
-    initial = None if adaptation.initial_estimate is None else np.asarray(adaptation.initial_estimate)
-    lambda_, kd = np.asarray(gains.lambda_), np.asarray(gains.kd)
-    if kind == "consistent":
-        from ..control.consistent import ConsistentSlotineLi
-        from ..model.chain import Chain
-
-        if not isinstance(model, Chain):
-            raise ModelError("kind = \"consistent\" needs a chain model (model = \"plant\" or a robot table) with "
-                             "every parameter of its links adapted; this controller's model is a "
-                             f"{type(model).__name__}")
-        bounded = any(np.isfinite(adaptation.lower)) or any(np.isfinite(adaptation.upper))
-        if bounded or adaptation.sigma or adaptation.e_modification or adaptation.sigma_radius:
-            raise ModelError("kind = \"consistent\" keeps its estimates physical by construction: give it no "
-                             "adaptation bounds, sigma, e_modification or sigma_radius")
-        bodies, body_gains = consistent_bodies(adaptation.gamma, len(model.links))
-        return ConsistentSlotineLi(model, lambda_, kd, np.asarray(body_gains), bodies=bodies,
-                                   dead_zone=adaptation.dead_zone, initial_estimate=initial,
-                                   regressor_signals=adaptation.regressor_signals)
-    from ..control import CompositeSlotineLi, ConcurrentLearning
-
-    law_class = CompositeSlotineLi if kind == "composite" else ConcurrentLearning
-    return law_class(model, lambda_, kd, law, initial_estimate=initial, regressor_signals=adaptation.regressor_signals,
-                     **options.keywords())

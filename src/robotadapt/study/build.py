@@ -17,10 +17,13 @@ import numpy as np
 
 from .. import registry
 from ..config import Scenario, Suite
-from ..config._laws import NEWER_KINDS, build_law, is_sliding
-from ..control import AdaptationLaw, ComputedTorque, CraigAdaptive, SlotineLi, SpongOrtegaAdaptive
+from ..config._laws import NEWER_KINDS, consistent_bodies, is_sliding
+from ..control import (AdaptationLaw, CompositeSlotineLi, ComputedTorque, ConcurrentLearning, CraigAdaptive, SlotineLi,
+                       SpongOrtegaAdaptive)
+from ..control.consistent import ConsistentSlotineLi
 from ..control.gains import design_pd_gains, require_spr
-from ..errors import ConfigError
+from ..errors import ConfigError, ModelError
+from ..model.chain import Chain
 from ..model.linear import LinearParameterModel
 from ..reference import sinusoids
 from ..reference._polynomial import waypoints_for_run
@@ -277,6 +280,45 @@ def robot_controller_model(chain, names):
     offset = nominal.copy()
     offset[chosen] = 0.0
     return LinearParameterModel(chain, names, nominal[chosen], selection, offset)
+
+
+def build_law(kind: str, model, gains, adaptation, law, options):
+    """The controller of a newer kind from its resolved specs (``gains``, ``adaptation``, ``options``) and ``law``.
+
+    Parameters
+    ----------
+    kind : {"composite", "concurrent_learning", "consistent"}
+    model : AbstractModel
+        The controller's model (a :class:`~robotadapt.Chain` for ``consistent``).
+    gains : GainSpec
+        ``lambda_`` and ``kd``.
+    adaptation : AdaptationSpec
+    law : AdaptationLaw
+        The law of ``adaptation`` (unused by ``consistent``, whose law is per body).
+    options : CompositeOptions, ConcurrentOptions or None
+
+    Returns
+    -------
+    AbstractAdaptiveController
+    """
+    initial = None if adaptation.initial_estimate is None else np.asarray(adaptation.initial_estimate)
+    lambda_, kd = np.asarray(gains.lambda_), np.asarray(gains.kd)
+    if kind == "consistent":
+        if not isinstance(model, Chain):
+            raise ModelError("kind = \"consistent\" needs a chain model (model = \"plant\" or a robot table) with "
+                             "every parameter of its links adapted; this controller's model is a "
+                             f"{type(model).__name__}")
+        bounded = any(np.isfinite(adaptation.lower)) or any(np.isfinite(adaptation.upper))
+        if bounded or adaptation.sigma or adaptation.e_modification or adaptation.sigma_radius:
+            raise ModelError("kind = \"consistent\" keeps its estimates physical by construction: give it no "
+                             "adaptation bounds, sigma, e_modification or sigma_radius")
+        bodies, body_gains = consistent_bodies(adaptation.gamma, len(model.links))
+        return ConsistentSlotineLi(model, lambda_, kd, np.asarray(body_gains), bodies=bodies,
+                                   dead_zone=adaptation.dead_zone, initial_estimate=initial,
+                                   regressor_signals=adaptation.regressor_signals)
+    law_class = CompositeSlotineLi if kind == "composite" else ConcurrentLearning
+    return law_class(model, lambda_, kd, law, initial_estimate=initial, regressor_signals=adaptation.regressor_signals,
+                     **options.keywords())
 
 
 def build_controller(scenario: Scenario, spec):
