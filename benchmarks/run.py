@@ -8,7 +8,8 @@ Writes ``bench/results.json`` and ``bench/results.md`` (a readable table). Secti
   by the library's Newton-Euler recursion on floats; compile times cold and cached (fresh
   processes with an empty and a filled persistent cache);
 * ``batch_runs_per_s`` -- thesis runs per second for batches of 1, 100, 1 000 and 10 000 in one
-  process, and on a 2-worker local Dask cluster;
+  process, and on a 2-worker local Dask cluster; ``batch.preparation_ms_per_run``, what a batch
+  costs per run before the loop (:func:`preparation_ms`);
 * ``sweep_10000_local_cluster_s`` -- a 10 000-run sweep file (payload mass x adaptation gain)
   through ``robotadapt sweep --workers 2``;
 * ``algorithms`` -- ``rnea``, ``mass_matrix`` and ``regressor`` per evaluation for the SAM
@@ -219,11 +220,35 @@ def batch_throughput(quick: bool) -> dict:
         if scale != 1.0:
             notes[str(size)] = f"measured on {float(np.asarray(reference.t)[-1]):g} s runs, scaled to 10 s runs"
     cluster = _cluster_throughput(sizes[-2:], quick)
+    plant, controller, reference, schedule, _ = full
     return {"runs_per_s": per_second, "seconds": seconds, "scaled": notes, "cluster_2_workers": cluster,
             "cluster_2_workers_runs_per_s": {size: entry["runs_per_s"] for size, entry in cluster.items()},
+            "preparation_ms_per_run": preparation_ms(100 if quick else 1000, plant, controller, reference, schedule),
             "substeps": 1, "duration_s": float(np.asarray(full[2].t)[-1]),
             "note": "RK4 with 1 sub-step per 1 ms sample (agrees with 16 sub-steps to ~1e-13, docs/performance.md); "
                     "metrics computed in the program (RunMetrics), no time series returned"}
+
+
+def preparation_ms(size, plant, controller, reference, schedule) -> float:
+    """Milliseconds per run of what :func:`~robotadapt.sim.batch.simulate_batch` does before the loop: every
+    run validated and flattened, checked against the first, and the numbers stacked (fresh runs, best of 3)."""
+    from robotadapt.sim import batch
+    from robotadapt.sim.simulate import SensorOptions
+
+    sensor = SensorOptions()
+
+    def prepare(runs):
+        prepared = [batch._prepared(run, reference, sensor) for run in runs]
+        assert all(item.same_structure(prepared[0]) for item in prepared)
+        batch._stack(prepared)
+
+    best = np.inf
+    for _ in range(3):
+        runs = _batch_runs(size, plant, controller, schedule)     # new objects: nothing remembered per run
+        started = time.perf_counter()
+        prepare(runs)
+        best = min(best, time.perf_counter() - started)
+    return best / size * 1e3
 
 
 def _cluster_task(size, duration):
@@ -283,6 +308,7 @@ def sweep_10000(quick: bool, backend: str | None = None) -> dict:
         path = Path(directory) / "sweep.toml"
         path.write_text(SWEEP.format(a=a, b=b, chunk=chunk,
                                      duration='"simulation.duration" = 3.0' if quick else ""))
+        load = os.getloadavg()
         started = time.perf_counter()
         subprocess.run([sys.executable, "-m", "robotadapt.cli", "sweep", str(path), "--out",
                         str(Path(directory) / "out"), "--workers", "2", "--no-progress", "--quiet"]
@@ -292,9 +318,11 @@ def sweep_10000(quick: bool, backend: str | None = None) -> dict:
 
         table = pd.read_parquet(Path(directory) / "out" / "sweep.parquet")
         completed = int((table["status"] == "completed").sum())
-    return {"runs": a * b, "seconds": seconds, "completed": completed, "chunk_size": chunk, "workers": 2,
+    return {"runs": a * b, "seconds": seconds, "runs_per_s": a * b / seconds, "completed": completed,
+            "chunk_size": chunk, "workers": 2, "load_average_before": load, "load_average_after": os.getloadavg(),
             "note": "wall time of `robotadapt sweep --workers 2` from start to the final table, cluster start, "
-                    "per-run scenario validation and compilation included; RK4 1 sub-step"}
+                    "scenario validation (once per axis value: the axes write the events and one controller) "
+                    "and compilation included; RK4 1 sub-step"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -413,8 +441,13 @@ def table(results: dict) -> str:
         cluster = batch["cluster_2_workers_runs_per_s"].get(size)
         note = " (scaled from 2.5 s runs)" if size in batch.get("scaled", {}) else ""
         lines.append(f"| {size} | {rate:.1f}{note} | {'' if cluster is None else f'{cluster:.1f}'} |")
+    if "preparation_ms_per_run" in batch:
+        lines += ["", f"Preparation before the loop (validation, flattening, stacking): "
+                      f"{batch['preparation_ms_per_run']:.3f} ms per run."]
+    load = sweep.get("load_average_before")
     lines += ["", f"## Sweep", "", f"{sweep['runs']} runs through `robotadapt sweep --workers 2`: "
-              f"{sweep['seconds']:.1f} s ({sweep['completed']} completed). {sweep['note']}.", "",
+              f"{sweep['seconds']:.1f} s ({sweep['completed']} completed"
+              + ("" if load is None else f"; 1-minute load average {load[0]:.2f} before") + f"). {sweep['note']}.", "",
               "## Algorithms (microseconds per evaluation)", "",
               "`jax.jit`: the function as written; `scalar_jit`: evaluated scalar by scalar "
               f"(`robotadapt.sim.scalarize`). Batched: {JIT_BATCH} states in one call for `jax.jit`, "

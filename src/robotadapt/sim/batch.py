@@ -34,6 +34,7 @@ from .backend import choose_backend, run_on_backend
 from .cache import enable_compilation_cache
 from ..limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
+from ._structure import _split_structure_of
 
 # ``robotadapt.sim.simulate`` is shadowed by the function of that name in the package namespace.
 _sim = importlib.import_module("robotadapt.sim.simulate")
@@ -99,23 +100,92 @@ class _Static:
         return isinstance(other, _Static) and self._key == other._key
 
 
-@dataclass(frozen=True)
 class _Prepared:
-    """A validated run split into its traced numbers and its compile-time structure."""
+    """A validated run, flattened once: its leaves, which of them are traced numbers, and its structure key.
 
-    dynamic: Any           # array leaves of (plant_rest, controller_rest, schedule, noise, limit, bound, key, workspace
-                           # [, online reference])
-    static: Any            # everything else of that tuple
-    splits: Any            # the plant's and the controller model's Structure
-    key: Any               # grouping key: runs with equal keys batch together
+    ``dynamic`` (the array leaves of ``(plant_rest, controller_rest, schedule, noise, limit,
+    bound, key, workspace[, online reference])``, the rest ``None``) and ``static`` (everything
+    else, a :class:`_Static`) are built on demand: a batch builds them for its first run only and
+    stacks the other runs' array leaves position by position.
+    """
+
+    __slots__ = ("leaves", "treedef", "arrays", "splits", "_key")
+
+    def __init__(self, leaves, treedef, splits):
+        self.leaves = leaves
+        self.treedef = treedef
+        self.arrays = tuple(i for i, leaf in enumerate(leaves) if eqx.is_array(leaf))
+        self.splits = splits
+        self._key = None
+
+    @property
+    def key(self):
+        """Grouping key: runs with equal keys batch together (one compiled program)."""
+        if self._key is None:
+            arrays = set(self.arrays)
+            static = [leaf for i, leaf in enumerate(self.leaves) if i not in arrays]
+            self._key = (self.treedef, tuple((i, np.shape(self.leaves[i]), self.leaves[i].dtype) for i in self.arrays),
+                         _static_key(static), self.splits)
+        return self._key
+
+    def same_structure(self, other) -> bool:
+        """``self.key == other.key``, without the keys when the non-array leaves are the very same objects."""
+        if self.treedef != other.treedef or self.arrays != other.arrays or self.splits != other.splits:
+            return False
+        arrays = set(self.arrays)
+        if all(mine is theirs for i, (mine, theirs) in enumerate(zip(self.leaves, other.leaves)) if i not in arrays) \
+                and all(np.shape(self.leaves[i]) == np.shape(other.leaves[i])
+                        and self.leaves[i].dtype == other.leaves[i].dtype for i in self.arrays):
+            return True
+        return self.key == other.key
+
+    @property
+    def dynamic(self):
+        arrays = set(self.arrays)
+        return jax.tree.unflatten(self.treedef, [leaf if i in arrays else None for i, leaf in enumerate(self.leaves)])
+
+    @property
+    def static(self):
+        arrays = set(self.arrays)
+        return _Static(jax.tree.unflatten(self.treedef, [None if i in arrays else leaf
+                                                         for i, leaf in enumerate(self.leaves)]))
 
 
-_SPLITS: dict = {}
+def _with_model(controller, model):
+    """``eqx.tree_at(lambda c: c.model, controller, model)`` (a copy of ``controller`` whose ``model`` field is
+    ``model``), by one level of flattening instead of ``tree_at``'s walk of the whole controller (~0.6 ms)."""
+    children, treedef = jax.tree_util.tree_flatten_with_path(controller, is_leaf=lambda node: node is not controller)
+    fields = [i for i, (path, _) in enumerate(children) if path == (jax.tree_util.GetAttrKey("model"),)]
+    if len(fields) != 1:
+        return eqx.tree_at(lambda c: c.model, controller, model)
+    leaves = [leaf for _, leaf in children]
+    leaves[fields[0]] = model
+    return jax.tree.unflatten(treedef, leaves)
+
+
+_SPLIT_MODELS: dict = {}
+
+
+def _split_model(model):
+    """:func:`~robotadapt.sim.simulate.split_structure` of ``model``, remembered per tree structure and leaf
+    objects: runs made by ``eqx.tree_at`` or built from equal settings hold copies of one model whose
+    leaves are the very same arrays (the copy's split is the original's)."""
+    leaves, treedef = jax.tree.flatten(model)
+    key = (treedef, tuple(map(id, leaves)))
+    hit = _SPLIT_MODELS.get(key)
+    if hit is None or any(kept is not leaf for kept, leaf in zip(hit[0], leaves)):
+        if len(_SPLIT_MODELS) > 1024:
+            _SPLIT_MODELS.clear()
+        hit = _SPLIT_MODELS[key] = (leaves, _split_structure_of(model))
+    return hit[1]
 
 
 def _split(plant, controller):
-    """:func:`split_parts`, remembered per (plant, controller) object pair (sweeps reuse their models)."""
-    return _sim._memo_by_identity(_SPLITS, (plant, controller), lambda: _sim.split_parts(plant, controller))
+    """:func:`~robotadapt.sim.simulate.split_parts`; each model's split is remembered (:func:`_split_model`),
+    so a run costs one :func:`_with_model`."""
+    plant_rest, plant_split = _split_model(plant)
+    model_rest, model_split = _split_model(controller.model)
+    return plant_rest, _with_model(controller, model_rest), (plant_split, model_split)
 
 
 def _online(reference) -> bool:
@@ -136,11 +206,18 @@ def _prepare(run: Run, reference, sensor) -> _Prepared:
                arguments[9])
     if _online(reference):
         per_run = per_run + (reference,)
-    dynamic, static = eqx.partition(per_run, eqx.is_array)
-    leaves = jax.tree.leaves(dynamic)
-    static = _Static(static)
-    key = (jax.tree.structure(dynamic), tuple((leaf.shape, str(leaf.dtype)) for leaf in leaves), static, splits)
-    return _Prepared(dynamic, static, splits, key)
+    leaves, treedef = jax.tree.flatten(per_run)
+    return _Prepared(leaves, treedef, splits)
+
+
+_PREPARED: dict = {}
+
+
+def _prepared(run: Run, reference, sensor) -> _Prepared:
+    """:func:`_prepare`, remembered for these very objects (all immutable), so runs grouped by
+    :func:`structure_key` and then batched are validated once."""
+    return _sim._memo_by_identity(_PREPARED, (run, reference, sensor), lambda: _prepare(run, reference, sensor),
+                                  limit=8192)
 
 
 def structure_key(run: Run, reference, sensor=None):
@@ -150,7 +227,23 @@ def structure_key(run: Run, reference, sensor=None):
     number of parameters or events, noise or none, a static option) or in geometry (DH
     constants, gravity, a parameter map).
     """
-    return _prepare(run, reference, sensor).key
+    return _prepared(run, reference, sensor).key
+
+
+def _stack(prepared):
+    """The runs' array leaves stacked position by position with NumPy, as the first run's ``dynamic`` tree
+    (a leading run axis on every leaf); a leaf object shared by runs is converted once."""
+    first = prepared[0]
+    converted = {}
+
+    def array(leaf):
+        hit = converted.get(id(leaf))
+        if hit is None:
+            hit = converted[id(leaf)] = (leaf, np.asarray(leaf))
+        return hit[1]
+
+    stacked = {i: np.stack([array(item.leaves[i]) for item in prepared]) for i in first.arrays}
+    return jax.tree.unflatten(first.treedef, [stacked.get(i) for i in range(len(first.leaves))])
 
 
 @eqx.filter_jit
@@ -262,7 +355,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
     if batch_size is not None and int(batch_size) < len(runs):
         raise ModelError(f"batch_size = {batch_size} is smaller than the {len(runs)} runs given")
     sensor = _sim.SensorOptions() if sensor is None else sensor
-    prepared = [_prepare(run, reference, sensor) for run in runs]
+    prepared = [_prepared(run, reference, sensor) for run in runs]
     online = _online(reference) or any(run.reference is not None for run in runs)
     # With a summary only numbers per run come back; without, every run's time series.
     check_run_size(np.shape(reference.t)[0], runs[0].plant.n_dof, runs[0].controller.model.parameters.shape[0],
@@ -270,7 +363,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
                    memory_gb=max_memory_gb, substeps_limit=max_substeps)
     first = prepared[0]
     for index, item in enumerate(prepared[1:], start=1):
-        if item.key != first.key:
+        if not item.same_structure(first):
             raise ModelError(
                 f"run {index} differs in structure from run 0 (models, law, options or geometry), so they cannot "
                 f"share one compiled program; group runs by robotadapt.sim.batch.structure_key and batch each group"
@@ -287,15 +380,17 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
                                    "(OnlineAdmittance) runs on the JAX backend: pass backend='jax'")
     enable_compilation_cache()
 
+    static = first.static
+
     def run_jax(stacked):
-        out = _batched(jax.tree.map(jnp.asarray, stacked), first.static, first.splits, None if online else reference,
+        out = _batched(jax.tree.map(jnp.asarray, stacked), static, first.splits, None if online else reference,
                        sensor, substeps, summary, BATCH_COPY_LIMIT if layout == "scalar" else None, layout)
         return jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out)
 
     def run_native(stacked):
         from ..native._simulate import batched
 
-        return batched(stacked, first.static, first.splits, reference, sensor, substeps, summary, threads=threads)
+        return batched(stacked, static, first.splits, reference, sensor, substeps, summary, threads=threads)
 
     def blocks(run_block, total):
         size = total if block_size is None else min(total, int(block_size))
@@ -303,8 +398,7 @@ def simulate_batch(runs: Sequence[Run], reference, *, sensor=None, substeps: int
         outputs = []
         for start in range(0, len(padded), size):
             # Stacked and sliced with NumPy: no small eager programs to compile for a new batch length.
-            stacked = jax.tree.map(lambda *leaves: np.stack([np.asarray(leaf) for leaf in leaves]),
-                                   *[item.dynamic for item in padded[start:start + size]])
+            stacked = _stack(padded[start:start + size])
             out = run_block(stacked)
             if summary is None and not online:
                 # The shared signals are set from the reference below (vmap batches them; C does not).

@@ -90,9 +90,10 @@ class Workspace(eqx.Module):
     stop: jax.Array
 
     def __init__(self, lower=-np.inf, upper=np.inf, stop=True):
-        self.lower = jnp.asarray(_numbers(lower, "workspace lower bound"))
-        self.upper = jnp.asarray(_numbers(upper, "workspace upper bound"))
-        self.stop = jnp.asarray(stop, dtype=bool)
+        # NumPy arrays for concrete bounds (no JAX dispatch: sweeps build one per run), traced ones kept
+        self.lower = _numbers(lower, "workspace lower bound")
+        self.upper = _numbers(upper, "workspace upper bound")
+        self.stop = jnp.asarray(stop, dtype=bool) if isinstance(stop, jax.core.Tracer) else np.asarray(stop, dtype=bool)
         if not _concrete((self.lower, self.upper)):
             return
         low, high = np.asarray(self.lower), np.asarray(self.upper)
@@ -208,20 +209,27 @@ def _simulate_structured(plant_rest, controller_rest, splits, reference, schedul
 
 
 def _per_coordinate(value, n):
-    """``value`` broadcast to shape ``(n,)`` as float64; NumPy for concrete values (no compilation)."""
+    """``value`` broadcast to shape ``(n,)`` as float64: a NumPy array for concrete values (no JAX dispatch;
+    the compiled loop traces NumPy and JAX arrays alike), a JAX one for traced values."""
     if isinstance(value, jax.core.Tracer):
         return jnp.broadcast_to(jnp.asarray(value, dtype=float), (n,))
-    return jnp.asarray(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+    return np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
 
 
 def _concrete(value):
     return not any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree.leaves(value))
 
 
+_UNLIMITED: dict = {}
+
+
 def _torque_limit(value, n):
     """The actuator limits as shape ``(n,)``: positive numbers (``inf`` for none), or a :class:`ModelError`."""
     if value is None:
-        return _per_coordinate(np.inf, n)
+        if n not in _UNLIMITED:
+            _UNLIMITED[n] = _per_coordinate(np.inf, n)
+            _UNLIMITED[n].flags.writeable = False    # shared by every run without limits
+        return _UNLIMITED[n]
     if not _concrete(value):
         return _per_coordinate(value, n)
     array = _numbers(value, "torque_limit")
@@ -237,8 +245,24 @@ def _torque_limit(value, n):
 _UNBOUNDED: dict = {}
 
 
+_WORKSPACES: dict = {}
+
+
 def _workspace(value, reference, plant):
-    """A :class:`Workspace` of shape ``(n,)`` bounds from ``None``, a ``(lower, upper)`` pair or a Workspace."""
+    """A :class:`Workspace` of shape ``(n,)`` bounds from ``None``, a ``(lower, upper)`` pair or a Workspace.
+
+    A concrete Workspace checked against a concrete reference is remembered per (workspace,
+    reference, plant) object (batches and sweeps share them), so its check runs once.
+    """
+    if isinstance(value, Workspace) and not isinstance(reference, OnlineAdmittance) and _concrete(value) \
+            and _concrete(reference.q):
+        return _memo_by_identity(_WORKSPACES, (value, reference, plant), lambda: _checked_workspace(value, reference,
+                                                                                                   plant))
+    return _checked_workspace(value, reference, plant)
+
+
+def _checked_workspace(value, reference, plant):
+    """:func:`_workspace` without the memo."""
     n = plant.n_dof
     if value is None:
         # No workspace: every run of a batch gets the same (immutable) unbounded box, built once.
@@ -290,8 +314,46 @@ def _seed(seed):
     return int(seed)
 
 
+def _key(seed):
+    """``jax.random.PRNGKey(seed)`` of a checked seed; for an integer and the default threefry PRNG, the same
+    two words computed with NumPy (no JAX dispatch: ``[seed >> 32, seed & 0xFFFFFFFF]`` as uint32, the seed
+    in two's complement; ``tests/test_batch_prepare.py`` compares them)."""
+    if isinstance(seed, int) and jax.config.jax_default_prng_impl == "threefry2x32" and jax.config.jax_enable_x64:
+        return np.array([(seed >> 32) & 0xFFFFFFFF, seed & 0xFFFFFFFF], dtype=np.uint32)
+    return jax.random.PRNGKey(seed)
+
+
+_PARAMETERS: dict = {}
+
+
+def _parameters(plant):
+    """``plant.parameters``, remembered per plant object when concrete (models are immutable; computing
+    them from a chain's links costs about a millisecond, and a batch's runs share their plant)."""
+    hit = _PARAMETERS.get(id(plant))
+    if hit is not None and hit[0] is plant:
+        return hit[1]
+    parameters = plant.parameters
+    if not isinstance(parameters, jax.core.Tracer):
+        if len(_PARAMETERS) > 1024:
+            _PARAMETERS.clear()
+        _PARAMETERS[id(plant)] = (plant, parameters)
+    return parameters
+
+
+_TIMES: dict = {}
+
+
 def _sampled_times(reference, n):
-    """The sample times of a sampled reference (``t, q, qd, qdd`` arrays), checked; NumPy ``(N,)``."""
+    """The sample times of a sampled reference (``t, q, qd, qdd`` arrays), checked; NumPy ``(N,)``.
+
+    Remembered per reference object when it is an (immutable) module: a batch's runs share it.
+    """
+    if isinstance(reference, eqx.Module):
+        return _memo_by_identity(_TIMES.setdefault(n, {}), (reference,), lambda: _checked_times(reference, n))
+    return _checked_times(reference, n)
+
+
+def _checked_times(reference, n):
     for name in ("t", "q", "qd", "qdd"):
         if not hasattr(reference, name):
             raise ModelError(f"reference must provide t, q, qd, qdd sample arrays; it has no {name!r}")
@@ -330,12 +392,13 @@ def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=N
         t = np.asarray(reference.t)
     else:
         t = _sampled_times(reference, n)
-    schedule = ParameterSchedule.constant(plant.parameters) if schedule is None else schedule
+    parameters = _parameters(plant)
+    schedule = ParameterSchedule.constant(parameters) if schedule is None else schedule
     if not isinstance(schedule, ParameterSchedule):
         raise ModelError(f"schedule must be a ParameterSchedule, got {type(schedule).__name__}")
-    if schedule.values.shape[-1] != plant.parameters.shape[0]:
+    if schedule.values.shape[-1] != parameters.shape[0]:
         raise ModelError(f"the schedule's parameter vectors have {schedule.values.shape[-1]} entries, "
-                         f"the plant has {plant.parameters.shape[0]}")
+                         f"the plant has {parameters.shape[0]}")
     _check_schedule(schedule, t)
     if noise is not None and not isinstance(noise, MeasurementNoise):
         raise ModelError(f"noise must be a MeasurementNoise, got {type(noise).__name__}")
@@ -347,9 +410,11 @@ def prepare(plant, controller, reference, *, schedule=None, noise=None, sensor=N
         bound = _numbers(divergence_bound, "divergence_bound")
         if bound.shape != () or not bound > 0:
             raise ModelError(f"divergence_bound must be a positive number (inf for none), got {divergence_bound!r}")
+        # a NumPy float64 scalar array: the compiled loop traces it like a JAX array
+    else:
+        bound = jnp.asarray(divergence_bound, dtype=float)
     box = _workspace(workspace, reference, plant)
-    return (plant, controller, reference, schedule, noise, sensor, limit,
-            jnp.asarray(divergence_bound, dtype=float), jax.random.PRNGKey(_seed(seed)), box)
+    return (plant, controller, reference, schedule, noise, sensor, limit, bound, _key(_seed(seed)), box)
 
 
 def _substeps(substeps):

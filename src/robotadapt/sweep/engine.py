@@ -4,8 +4,12 @@
   controller of the base scenario: the point's values are applied to the base as ``--set``
   overrides and the result is validated by :func:`robotadapt.config.load`, so a sweep can vary
   anything a scenario file holds. Runs are numbered controller by controller, point by point.
+  When every axis writes inside its own part of the scenario (the events, or one controller),
+  each axis value is validated once and a point's scenario is composed from those parts, equal
+  to its full validation (:class:`_Composer`).
 * **Chunks.** Consecutive runs form chunks of ``chunk_size``. A chunk's runs are built with
-  the scenario runner's builders (:mod:`robotadapt.study.runner`), grouped by structure
+  the scenario runner's builders (:mod:`robotadapt.study.build`; each piece once per process for
+  the scenario parts it reads), grouped by structure
   (:func:`robotadapt.sim.batch.structure_key`) and each group is simulated as one vectorised
   batch padded to ``chunk_size`` (one compiled program serves every chunk), computing the
   metrics of ``robotadapt run`` inside it (:class:`~robotadapt.study.metrics.RunMetrics`).
@@ -34,6 +38,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -50,7 +55,7 @@ import numpy as np
 
 from .._io import atomic_path, write_text_atomic
 from ..config import apply_overrides, locate, parse
-from ..config.loading import expand
+from ..config.loading import _split as split_key_path, expand
 from ..errors import ConfigError, RobotadaptError
 from ..native._errors import NativeUnavailable
 from ..sim.backend import choose_backend
@@ -126,7 +131,11 @@ class SweepPlan:
     def overrides(self, run: int) -> dict:
         """The run's overrides in index form: ``sweep.set`` then the point (named keys resolved)."""
         point, _ = self.locate(run)
-        return {**self.fixed, **expand_overrides(self.points[point], self.targets)}
+        return self.point_overrides(self.points[point])
+
+    def point_overrides(self, point: dict) -> dict:
+        """:meth:`overrides` of the point ``{axis key: value}``."""
+        return {**self.fixed, **expand_overrides(point, self.targets)}
 
     def scenario(self, overrides: dict):
         """The base scenario with ``overrides`` applied and validated (as :func:`robotadapt.config.load`)."""
@@ -343,26 +352,58 @@ class _Joined:
         return {**self.summary(result, plant, schedule), **self.extra(result, plant, schedule)}
 
 
+_BY_IDENTITY: dict = {}
+
+
+def _built(kind, sections, text, build):
+    """:func:`_cached` keyed first by the scenario sections ``build`` reads (the very objects: a composed
+    point shares them with the base and the other points, :class:`_Composer`), then by their JSON
+    ``text()``, computed only when those objects are new (a point parsed in full)."""
+    return _identical(kind, sections, lambda: _cached(kind, text(), build))
+
+
 def _pieces(scenario, spec, extra=None):
     """The simulator inputs of one controller of a scenario, built as ``robotadapt run`` builds them."""
     from ..study import build as runner
 
-    data = scenario.to_dict()
-    plant = _cached("plant", _json_text(data["plant"]), lambda: runner.build_plant(scenario))
-    reference = _cached("reference", _json_text([data["reference"], data["simulation"]["duration"],
-                                                data["simulation"]["dt"]]),
-                        lambda: runner.build_reference(scenario))
-    events = data.get("events", [])
-    schedule = _cached("schedule", _json_text([data["plant"], events]), lambda: runner.build_schedule(scenario, plant))
-    controller = _cached("controller", _json_text([data["plant"], spec.to_dict()]),
-                         lambda: runner.build_controller(scenario, spec))
-    options = runner.build_run_options(scenario)
+    data = {}
+
+    def plant_data():
+        if "plant" not in data:
+            data["plant"] = scenario.plant.to_dict()
+        return data["plant"]
+
+    plant = _built("plant", (scenario.plant,), lambda: _json_text(plant_data()), lambda: runner.build_plant(scenario))
+    reference = _built("reference", (scenario.reference, scenario.simulation),
+                       lambda: _json_text([scenario.reference.to_dict(), scenario.simulation.duration,
+                                           scenario.simulation.dt]),
+                       lambda: runner.build_reference(scenario))
+    schedule = _built("schedule", (scenario.plant, scenario.events),
+                      lambda: _json_text([plant_data(), [event.to_dict() for event in scenario.events]]),
+                      lambda: runner.build_schedule(scenario, plant))
+    controller = _built("controller", (scenario.plant, spec), lambda: _json_text([plant_data(), spec.to_dict()]),
+                        lambda: runner.build_controller(scenario, spec))
+    # The run options (noise, sensor, limits, seed, workspace) read more of the scenario: keyed by every
+    # section but the controllers.
+    sections = tuple(getattr(scenario, item.name) for item in dataclasses.fields(scenario) if item.name != "controllers")
+    options = dict(_identical("options", sections, lambda: runner.build_run_options(scenario)))
     sensor = options.pop("sensor")
     run = Run(plant, controller, schedule=schedule, **options)
     summary = metrics_for(scenario, spec)  # the metrics of robotadapt run, one implementation
     if extra is not None:
         summary = _Joined(summary, extra(scenario, spec))
     return run, reference, sensor, int(scenario.simulation.substeps), summary
+
+
+def _identical(kind, objects, build):
+    """``build()``, remembered for these very ``objects`` (compared by identity)."""
+    key = (kind,) + tuple(map(id, objects))
+    hit = _BY_IDENTITY.get(key)
+    if hit is None or any(kept is not given for kept, given in zip(hit[0], objects)):
+        if len(_BY_IDENTITY) >= _CACHE_LIMIT:
+            _BY_IDENTITY.clear()
+        hit = _BY_IDENTITY[key] = (objects, build())
+    return hit[1]
 
 
 @dataclass(frozen=True)
@@ -389,10 +430,11 @@ def _axis_value(value):
     return json.dumps(value, default=str) if isinstance(value, (list, tuple, dict)) else value
 
 
-def _base_row(plan: SweepPlan, chunk: int, run: int) -> dict:
+def _base_row(plan: SweepPlan, chunk: int, run: int, point_values: dict | None = None) -> dict:
     point, controller = plan.locate(run)
+    values = plan.points[point] if point_values is None else point_values
     row = {"run": run, "point": point, "controller": controller, "chunk": chunk}
-    row.update({axis.key: _axis_value(plan.points[point][axis.key]) for axis in plan.spec.axes})
+    row.update({axis.key: _axis_value(values[axis.key]) for axis in plan.spec.axes})
     return row
 
 
@@ -400,24 +442,154 @@ def _invalid(row: dict, error: Exception) -> dict:
     return {**row, "status": "invalid", "reason": f"{type(error).__name__}: {error}"}
 
 
+def _unit(path: str):
+    """The part of a scenario an index-form key path writes, when no other part's validation reads it: the
+    events (``events[i].KEY``), or one controller (``controllers[i].KEY``, not its name or kind); else ``None``."""
+    steps = split_key_path(path)
+    if len(steps) < 3 or not isinstance(steps[1], int):
+        return None
+    if steps[0] == "events":
+        return ("events",)
+    if steps[0] == "controllers" and steps[2] not in ("name", "kind"):
+        return ("controllers", steps[1])
+    return None
+
+
+_COMPOSERS: dict = {}
+
+
+class _Composer:
+    """A sweep point's validated scenario, per process: composed from once-validated parts, or parsed in full.
+
+    Parsing a point's scenario validates all of it (milliseconds). When every axis writes inside one
+    :func:`_unit` (the events, or one controller) and no two axes share one, a point's scenario is the
+    base scenario (``sweep.set`` applied) with each axis's unit taken from the scenario validated with
+    that axis's value alone (the other axes at the base): each (axis, value) is parsed once per
+    process, a point costs a dataclass copy. The scenario's validation reads a unit only with the
+    base's plant, reference and simulation, which no axis then changes, so this is the point's parse:
+    the same object, and for an invalid value the same error (the first in the order the whole parse
+    meets them: the expansion of the point's keys in order, then the events, then the controllers in
+    order). The first composed point of each process is parsed in full as well and compared; a
+    difference turns composition off for the sweep (every point then parsed in full).
+    """
+
+    def __init__(self, plan: SweepPlan):
+        self.plan = plan
+        units = [_unit(plan.targets[axis.key].path) for axis in plan.spec.axes]
+        self.units = {axis.key: unit for axis, unit in zip(plan.spec.axes, units)}
+        self.composing = all(unit is not None for unit in units) and len(set(units)) == len(units)
+        self.checked = False
+        self.parts: dict = {}
+
+    def scenario(self, point: dict):
+        """The validated scenario of the point ``{axis key: value}``; raises as ``plan.scenario`` would."""
+        if not self.composing:
+            return self.parsed(point)
+        composed = self.composed(point)
+        if not self.checked:
+            self.checked = True
+            try:
+                whole = self.parsed(point)
+            except ROW_ERRORS:
+                whole = None
+            if whole is None or not _equal(whole, composed):
+                self.composing = False
+                return self.parsed(point)
+        return composed
+
+    def parsed(self, point: dict):
+        plan = self.plan
+        overrides = plan.point_overrides(point)
+        return _cached("scenario", _json_text([plan.digest, overrides]), lambda: plan.scenario(overrides))
+
+    def _part(self, key, value):
+        """``(expanded overrides, scenario)`` of one axis value, or the error of either, remembered."""
+        index = (key, _json_text(value))
+        if index not in self.parts:
+            if len(self.parts) >= _CACHE_LIMIT:    # e.g. a random axis: a value per point
+                self.parts.clear()
+            try:
+                expanded = expand_overrides({key: value}, self.plan.targets)
+            except ROW_ERRORS as error:
+                self.parts[index] = (error, None)
+            else:
+                try:
+                    self.parts[index] = (expanded, self.plan.scenario({**self.plan.fixed, **expanded}))
+                except ROW_ERRORS as error:
+                    self.parts[index] = (expanded, error)
+        return self.parts[index]
+
+    def composed(self, point: dict):
+        parts = {key: self._part(key, value) for key, value in point.items()}
+        for expanded, _ in parts.values():
+            if isinstance(expanded, Exception):
+                raise expanded
+        order = sorted(parts, key=lambda key: (self.units[key][0] != "events", self.units[key][1:]))
+        for key in order:
+            if isinstance(parts[key][1], Exception):
+                raise parts[key][1]
+        base = _cached("scenario", _json_text([self.plan.digest, self.plan.fixed]),
+                       lambda: self.plan.scenario(self.plan.fixed))
+        events, controllers = base.events, list(base.controllers)
+        for key, (_, scenario) in parts.items():
+            unit = self.units[key]
+            if unit[0] == "events":
+                events = scenario.events
+            else:
+                controllers[unit[1]] = scenario.controllers[unit[1]]
+        controllers = _identical("controllers", tuple(controllers), lambda: tuple(controllers))
+        return dataclasses.replace(base, events=events, controllers=controllers)
+
+
+def _value_key(tree):
+    """A hashable key of a pytree's structure and values (its array leaves by their bytes)."""
+    def value(leaf):
+        array = np.asarray(leaf)
+        return (array.shape, array.dtype.str, array.tobytes())
+
+    return _identical("value", (tree,), lambda: (jax.tree.structure(tree), tuple(map(value, jax.tree.leaves(tree)))))
+
+
+def _equal(first, second) -> bool:
+    try:
+        return bool(first == second)
+    except (ValueError, TypeError):     # an array inside compares elementwise: not provably equal
+        return False
+
+
+def _composer(plan: SweepPlan) -> _Composer:
+    """The :class:`_Composer` of this sweep in this process (kept across its chunks)."""
+    key = (plan.digest, plan.base_label)
+    composer = _COMPOSERS.get(key)
+    if composer is None:
+        if len(_COMPOSERS) > 16:
+            _COMPOSERS.clear()
+        composer = _COMPOSERS[key] = _Composer(plan)
+    return composer
+
+
 def run_chunk(plan: SweepPlan, chunk: int) -> ChunkOutput:
     """Run one chunk of a sweep and return its rows (any process; no files are written).
 
     Runs with bad values become ``invalid`` rows with the message; the other runs of the
-    chunk still complete.
+    chunk still complete. Each point's scenario comes from :class:`_Composer`.
     """
     started = time.perf_counter()
     enable_compilation_cache()      # before building: a worker's references compile JAX programs too
-    rows, groups = {}, {}
+    composer = _composer(plan)
+    rows, groups, sensors = {}, {}, {}
     for run in plan.runs_of(chunk):
-        row = _base_row(plan, chunk, run)
-        _, name = plan.locate(run)
+        index, name = plan.locate(run)
+        point = plan.points[index]
+        row = _base_row(plan, chunk, run, point)
         try:
-            overrides = plan.overrides(run)
-            scenario = _cached("scenario", _json_text([plan.digest, overrides]), lambda: plan.scenario(overrides))
+            scenario = composer.scenario(point)
             spec = next(c for c in scenario.controllers if c.name == name)
             pieces = _pieces(scenario, spec) if plan.extra is None else _pieces(scenario, spec, plan.extra)
-            key = (structure_key(pieces[0], pieces[1], pieces[2]), id(pieces[1]), pieces[3], pieces[4])
+            # A batch shares its sensor options: one object per value, part of the group's key.
+            sensor = sensors.setdefault(_value_key(pieces[2]), pieces[2])
+            pieces = (pieces[0], pieces[1], sensor, *pieces[3:])
+            key = (structure_key(pieces[0], pieces[1], sensor), id(pieces[1]), id(sensor), pieces[3], pieces[4])
         except ROW_ERRORS as error:
             rows[run] = _invalid(row, error)
             continue
@@ -447,8 +619,9 @@ def _simulate_group(plan, members, rows, series):
             _simulate_group(plan, [member], rows, series)
         return
     metrics, results = (out, None) if series is None else out
+    metrics = {name: np.asarray(value).tolist() for name, value in metrics.items()}   # Python numbers, per run
     for index, (run, _) in enumerate(members):
-        values = {name: np.asarray(value)[index].item() for name, value in metrics.items()}
+        values = {name: value[index] for name, value in metrics.items()}
         status = int(values.pop("status"))
         row = rows[run]
         row["status"] = STATUS_NAMES.get(status, "failed")
