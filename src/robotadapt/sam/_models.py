@@ -20,6 +20,8 @@ parameters of every function.
 
 from __future__ import annotations
 
+import functools
+
 import math
 from collections.abc import Mapping
 
@@ -243,6 +245,15 @@ def simple_parameter_model(params: Mapping[str, float] | None = None, L2: float 
         SAM parameters giving the nominal ``P``; default Table 4.1 "Estimated".
     """
     params = TABLE_4_1_ESTIMATED if params is None else params
+    nominal = tuple(float(v) for v in simple_parameters(params))
+    return _simple_parameter_model(nominal, float(L2), float(g))
+
+
+@functools.lru_cache(maxsize=64)
+def _simple_parameter_model(nominal: tuple, L2: float, g: float) -> LinearParameterModel:
+    """:func:`simple_parameter_model` of the nominal ``P`` (a tuple): built once per value, since the
+    map's Jacobian costs ~20 ms of eager JAX and a sweep builds a controller per point (the
+    model is immutable, so sharing it is safe)."""
     template = simple_chain(TABLE_4_1_ESTIMATED, L2=L2, g=g)
 
     def to_base(p):
@@ -252,7 +263,7 @@ def simple_parameter_model(params: Mapping[str, float] | None = None, L2: float 
         payload = zeros.at[0].set(p[3])               # payload mass
         return jnp.concatenate([link1, link2, payload])
 
-    return LinearParameterModel.from_function(template, SIMPLE_PARAMETER_NAMES, simple_parameters(params), to_base)
+    return LinearParameterModel.from_function(template, SIMPLE_PARAMETER_NAMES, np.asarray(nominal), to_base)
 
 
 def _concrete_vector(value, n, name):
