@@ -12,6 +12,8 @@ process unless said otherwise (the machine may be shared: compare ratios, not ti
   loop and the library: no trace, no compile);
 * ``batch_runs_per_s``: batches of 1 000 and 10 000 full thesis runs with the sweep's summary
   (the top-level ``batch`` section's when the default backend is native), and a JAX batch beside;
+  ``batch_loop_ns_per_sample_and_run``: the C batch loop alone on one thread, scalar against
+  SIMD lanes, with the metrics accumulated in the loop and with every sample recorded;
 * ``sweep_10000_local_cluster_s``: ``robotadapt sweep --workers 2 --backend native`` of the
   10 000-run sweep (the top-level ``sweep`` section's when the default is native);
 * ``controller_step_ns``: the thesis adaptive controller exported with
@@ -206,6 +208,46 @@ def batches(ra, sizes, duration_of, threads=None, backend="native"):
     return out
 
 
+def batch_loop_ns(runs_count: int = 64, repeats: int = 3) -> dict:
+    """The batch loop's cost per sample and run on one thread: scalar loop against SIMD lanes (one process).
+
+    The thesis case-3 batch of ``runs_count`` full runs, with the sweep's ``RunMetrics``
+    accumulated in the loop and with every sample recorded; ``LoopProgram.run`` timed alone
+    (no Python preparation, no summary finish), best of ``repeats``.
+    """
+    from benchmarks.run import _batch_runs, _thesis
+    from robotadapt.native import _program
+    from robotadapt.sim.batch import simulate_batch
+    from robotadapt.study.metrics import RunMetrics
+
+    plant, controller, reference, schedule, _ = _thesis()
+    runs = _batch_runs(runs_count, plant, controller, schedule)
+    out = {"lanes": _program.LANES}
+    for label, summary in (("metrics_in_loop", RunMetrics(adaptive=True)), ("records", None)):
+        captured = {}
+        original = _program.LoopProgram.run
+
+        def capture(self, *args, **options):
+            captured.update(program=self, args=args)
+            return original(self, *args, **options)
+
+        _program.LoopProgram.run = capture
+        try:
+            simulate_batch(runs, reference, substeps=1, summary=summary, backend="native", threads=1)
+        finally:
+            _program.LoopProgram.run = original
+        program, args = captured["program"], captured["args"]
+        samples = args[2].shape[0]
+        row = {"operations_per_sample": program.step_operations}
+        for loop, lanes in (("scalar", False), ("lanes", True)):
+            program.run(*args, threads=1, lanes=lanes)
+            row[f"{loop}_ns"] = _best(lambda: program.run(*args, threads=1, lanes=lanes), repeats) / (
+                runs_count * samples) * 1e9
+        row["lanes_speedup"] = row["scalar_ns"] / row["lanes_ns"]
+        out[label] = row
+    return out
+
+
 def section(quick: bool, results: dict) -> dict:
     """The ``"native"`` block of ``bench/results.json`` (the issue's keys), measured in this process.
 
@@ -234,6 +276,7 @@ def section(quick: bool, results: dict) -> dict:
     else:
         figures["batch_runs_per_s"] = batches(ra, sizes, lambda size: 3.0 if quick else (
             2.5 if size >= LONG_BATCH else None))
+    figures["batch_loop_ns_per_sample_and_run"] = batch_loop_ns(16 if quick else 64, 1 if quick else 3)
     figures["jax_batch_runs_per_s"] = batches(ra, (100,) if quick else (1000,), lambda size: 3.0 if quick else None,
                                               backend="jax")
     if default == "native" and "sweep" in results:

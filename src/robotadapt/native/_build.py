@@ -4,7 +4,12 @@ Compiler: ``$CC`` if set, else the first of ``cc``, ``gcc``, ``clang`` on ``PATH
 :data:`FLAGS` (``-O2 -ffp-contract=off``: no fused multiply-add, so the arithmetic is the
 IEEE operations the graph asks for; never ``-ffast-math``; no ``-march=native``, which bought
 2 % in the prototype and would make a cached library unusable on another CPU sharing the
-cache).
+cache: wider instruction sets come as ``target_clones`` that the CPU picks at load,
+:mod:`robotadapt.native._program`). ``-fno-math-errno`` (``sqrt`` need not set ``errno``,
+so it is one instruction) and ``-fno-trapping-math`` (no floating-point operation traps,
+so a division under a select may be computed for every lane) change no value: they let
+the vectoriser run the step across SIMD lanes; ``-fopenmp-simd`` honours ``#pragma omp
+simd`` without OpenMP's runtime.
 
 Cache: ``$ROBOTADAPT_CACHE_DIR/native`` when that variable names a directory (``off``, ``0``,
 ``false``, ``none`` or empty: a private temporary directory, removed at exit), else
@@ -29,7 +34,8 @@ from pathlib import Path
 
 from ._errors import CompilerNotFound
 
-FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fPIC", "-shared")
+FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fno-math-errno", "-fno-trapping-math", "-fopenmp-simd", "-fPIC",
+         "-shared")
 """Compiler flags of every shared library (see the module docstring)."""
 
 _DISABLED = ("", "off", "0", "false", "none")
@@ -94,18 +100,21 @@ def cache_dir() -> Path:
     return directory
 
 
-def library_key(source: str) -> str:
-    """SHA-256 of the source, the compiler's version text and :data:`FLAGS`."""
+def library_key(source: str, libraries: tuple = (), flags: tuple = ()) -> str:
+    """SHA-256 of the source, the compiler's version text, :data:`FLAGS` and the extra ``flags`` and ``libraries``."""
     _, version = find_compiler()
     digest = hashlib.sha256()
-    for part in (source, version, " ".join(FLAGS)):
+    for part in (source, version, " ".join(FLAGS + tuple(flags) + tuple(libraries))):
         digest.update(part.encode())
         digest.update(b"\0")
     return digest.hexdigest()
 
 
-def build(source: str) -> Path:
+def build(source: str, libraries: tuple = (), flags: tuple = ()) -> Path:
     """The path of the shared library compiled from ``source``, compiling it unless cached.
+
+    ``libraries``: linker options before ``-lm`` (e.g. ``("-lmvec",)``); ``flags``: options
+    after :data:`FLAGS` (optimisation switches that change no value).
 
     Raises
     ------
@@ -114,7 +123,7 @@ def build(source: str) -> Path:
     """
     compiler, _ = find_compiler()
     directory = cache_dir()
-    key = library_key(source)
+    key = library_key(source, libraries, flags)
     target = directory / f"ra_{key[:32]}.so"
     if target.exists():
         return target
@@ -123,7 +132,7 @@ def build(source: str) -> Path:
     try:
         with os.fdopen(fd, "w") as handle:
             handle.write(source)
-        result = subprocess.run([compiler, *FLAGS, "-o", so_path, c_path, "-lm"], capture_output=True, text=True)
+        result = subprocess.run([compiler, *FLAGS, *flags, "-o", so_path, c_path, *libraries, "-lm"], capture_output=True, text=True)
         if result.returncode != 0:
             raise CompilerNotFound(
                 f"the C compiler {compiler} failed on generated code (exit {result.returncode}): "

@@ -4,7 +4,10 @@ Every node becomes one ``const`` local of a straight-line function; the primitiv
 operators and ``<math.h>`` functions with the semantics XLA gives them (NaN-propagating
 ``max``/``min``, ``integer_pow`` by the same square-and-multiply JAX lowers it to, ``sign``
 keeping ``-0`` and NaN). Nothing is re-associated or contracted: the generated code must be
-compiled without ``-ffast-math`` and with ``-ffp-contract=off``. Values known at trace time
+compiled without ``-ffast-math`` and with ``-ffp-contract=off``. ``integer_pow`` is written
+out as its square-and-multiply statements (no loop, no helper call), so the function is one
+basic block apart from selects: a vectoriser can run it across SIMD lanes
+(:mod:`robotadapt.native._program`'s lane loop). Values known at trace time
 are written as exact hexadecimal floating-point literals. Materialisations (``x / one``,
 :mod:`robotadapt.sim.scalarize`) are plain reads of ``x``: ``x / 1.0 == x`` for every ``x``.
 
@@ -22,29 +25,13 @@ from ..sim.scalarize import ScalarGraph, _Node
 from ._errors import UnsupportedOperation
 
 HELPERS = """\
-static inline double ra_max(double a, double b) { return a != a ? a : (b != b ? b : (a > b ? a : b)); }
-static inline double ra_min(double a, double b) { return a != a ? a : (b != b ? b : (a < b ? a : b)); }
+static inline double ra_max(double a, double b) { return ((a > b) | (a != a)) ? a : b; }
+static inline double ra_min(double a, double b) { return ((a < b) | (a != a)) ? a : b; }
 static inline double ra_sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : x); }
-static inline double ra_ipow(double x, int y) {
-    /* lax.integer_pow as JAX lowers it: square and multiply, then 1 / acc for y < 0. */
-    int reciprocal = y < 0;
-    double acc = 1.0;
-    int first = 1;
-    if (y == 0) return 1.0;
-    if (reciprocal) y = -y;
-    while (y > 0) {
-        if (y & 1) { acc = first ? x : acc * x; first = 0; }
-        y >>= 1;
-        if (y > 0) x = x * x;
-    }
-    return reciprocal ? 1.0 / acc : acc;
-}
-static inline long long ra_ipow_int(long long x, int y) {
-    long long acc = 1;
-    while (y > 0) { if (y & 1) acc *= x; y >>= 1; if (y > 0) x *= x; }
-    return acc;
-}
 """
+"""Helpers of every generated file. ``ra_max``/``ra_min`` propagate a NaN of either operand
+(XLA's semantics: ``a`` if it is NaN or the larger, else ``b``) in one select on one
+comparison mask, which a vectoriser if-converts (a chain of selects on booleans it does not)."""
 
 _LIBM_UNARY = {
     "sin": "sin", "cos": "cos", "tan": "tan", "asin": "asin", "acos": "acos", "atan": "atan",
@@ -73,8 +60,8 @@ def c_type(dtype, what: str) -> str:
         "Use the JAX backend for this function.")
 
 
-def read_double(array: str, k: int, dtype, what: str) -> str:
-    """The C expression reading element ``k`` of the ``double`` array ``array`` as a value of ``dtype``.
+def read_double(array: str, k, dtype, what: str) -> str:
+    """The C expression reading element ``k`` (an int, or a C index expression) of the ``double`` array ``array`` as a value of ``dtype``.
 
     Inputs and state travel as ``double``; integers are cast back and booleans compared with
     zero. ``what`` names the value in :func:`c_type`'s error.
@@ -161,12 +148,7 @@ def _expression(node: _Node, args: list[str]) -> str:
             return f"ra_min(ra_max({x}, {low}), {high})"
         return f"({x} < {low} ? {low} : ({x} > {high} ? {high} : {x}))"
     if name == "integer_pow":
-        y = int(params["y"])
-        if floating:
-            return f"ra_ipow({args[0]}, {y})"
-        if y < 0:
-            raise _unsupported(name, f" with a negative exponent {y} on integers")
-        return f"ra_ipow_int({args[0]}, {y})"
+        raise ValueError("integer_pow is written by _integer_power")   # function_body's own case
     if name == "abs" and not floating:
         return f"({args[0]} < 0 ? -{args[0]} : {args[0]})"
     if name == "sign":
@@ -197,6 +179,36 @@ def _expression(node: _Node, args: list[str]) -> str:
     raise _unsupported(name, f" on {', '.join(map(str, operand_dtypes))} operands")
 
 
+def _integer_power(name: str, x: str, y: int, ctype: str, floating: bool, indent: str) -> list[str]:
+    """The statements of ``name = x ** y`` as JAX lowers ``lax.integer_pow``.
+
+    Square and multiply from the lowest bit (``acc`` takes the first factor as is, then
+    ``acc * x``), and ``1 / acc`` for ``y < 0``: the same IEEE operations in the same order.
+    Intermediate squares are locals ``<name>_<k>``.
+
+    Examples
+    --------
+    >>> print("\\n".join(_integer_power("v3", "v1", -3, "double", True, "")))
+    const double v3_1 = (v1 * v1);
+    const double v3 = (1.0 / (v1 * v3_1));
+    """
+    if y < 0 and not floating:
+        raise _unsupported("integer_pow", f" with a negative exponent {y} on integers")
+    if y == 0:
+        return [f"{indent}const {ctype} {name} = {'1.0' if floating else '1'};"]
+    lines, acc, power, k, remaining = [], None, x, 0, abs(y)
+    while remaining > 0:
+        if remaining & 1:
+            acc = power if acc is None else f"({acc} * {power})"
+        remaining >>= 1
+        if remaining > 0:
+            k += 1
+            lines.append(f"{indent}const {ctype} {name}_{k} = ({power} * {power});")
+            power = f"{name}_{k}"
+    lines.append(f"{indent}const {ctype} {name} = {f'(1.0 / {acc})' if y < 0 else acc};")
+    return lines
+
+
 def needed(graph: ScalarGraph, outputs, given=frozenset()) -> list[_Node]:
     """The nodes of ``graph.order`` the ``outputs`` (values) depend on, stopping at the ids in ``given``."""
     seen, stack = set(), [value for value in outputs if isinstance(value, _Node)]
@@ -213,7 +225,7 @@ def needed(graph: ScalarGraph, outputs, given=frozenset()) -> list[_Node]:
 
 
 def function_body(graph: ScalarGraph, input_exprs: dict, outputs: list[tuple[str, object]],
-                  indent: str = "    ", given: dict | None = None) -> list[str]:
+                  indent: str = "    ", given: dict | None = None, load_inputs: bool = False) -> list[str]:
     """The statements of a straight-line C function computing ``graph``'s outputs.
 
     Parameters
@@ -229,6 +241,10 @@ def function_body(graph: ScalarGraph, input_exprs: dict, outputs: list[tuple[str
         ``id(node) -> C expression`` of values computed elsewhere (any node, e.g. random
         numbers drawn by JAX beforehand): read, not computed, and their operands not needed.
         Only the nodes the outputs need are emitted.
+    load_inputs : bool
+        Read every input (and given value) into a ``const`` local first, so that selects choose
+        between values rather than between memory reads (which a vectoriser does not
+        if-convert).
 
     Returns
     -------
@@ -251,16 +267,21 @@ def function_body(graph: ScalarGraph, input_exprs: dict, outputs: list[tuple[str
     given = given or {}
     lines = []
     for node in needed(graph, [value for _, value in outputs], given):
-        if id(node) in given:
-            names[id(node)] = given[id(node)]
-            continue
-        if node.kind == "input":
+        if id(node) in given or node.kind == "input":
             if node is graph.one:
                 names[id(node)] = "1.0"
                 continue
-            if id(node) not in input_exprs:
+            if id(node) in given:
+                expression = given[id(node)]
+            elif id(node) in input_exprs:
+                expression = input_exprs[id(node)]
+            else:
                 raise ValueError("an input node of the graph has no C expression")   # a caller's bug
-            names[id(node)] = input_exprs[id(node)]
+            if load_inputs:
+                name = f"v{len(lines)}"
+                lines.append(f"{indent}const {c_type(node.dtype, 'an input')} {name} = {expression};")
+                expression = name
+            names[id(node)] = expression
             continue
         if node.kind == "part":
             raise _unsupported(node.source.primitive.name, " (it has no elementwise rule, so the scalar graph "
@@ -268,10 +289,13 @@ def function_body(graph: ScalarGraph, input_exprs: dict, outputs: list[tuple[str
         if node.primitive.name == "div" and node.args[1] is graph.one:
             names[id(node)] = ref(node.args[0])      # a materialisation: x / 1.0 == x
             continue
-        expression = _expression(node, [ref(a) for a in node.args])
         name = f"v{len(lines)}"
-        lines.append(f"{indent}const {c_type(node.dtype, f'the result of {node.primitive.name!r}')} {name} = "
-                     f"{expression};")
+        ctype = c_type(node.dtype, f"the result of {node.primitive.name!r}")
+        if node.primitive.name == "integer_pow":
+            lines.extend(_integer_power(name, ref(node.args[0]), int(node.params["y"]), ctype,
+                                        bool(np.issubdtype(np.dtype(node.dtype), np.floating)), indent))
+        else:
+            lines.append(f"{indent}const {ctype} {name} = {_expression(node, [ref(a) for a in node.args])};")
         names[id(node)] = name
     # An output that is an input (or a given value) is read into a local first: the targets may
     # alias the arrays the inputs are read from (a state updated in place).

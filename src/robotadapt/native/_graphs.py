@@ -106,7 +106,8 @@ def _static_text(leaf) -> str | None:
     return None
 
 
-def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_coordinates: int) -> str | None:
+def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_coordinates: int,
+                  summary=None) -> str | None:
     """The cache key of a run structure (module docstring), or ``None`` when it cannot be keyed safely.
 
     Parameters
@@ -120,6 +121,9 @@ def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_
     sensor_static : pytree
         The sensor options without their arrays.
     substeps, n_coordinates : int
+    summary : optional
+        The metrics the loop accumulates (a frozen dataclass of robotadapt's, keyed by its
+        ``repr`` and its module's source), or ``None``.
 
     Returns
     -------
@@ -132,6 +136,10 @@ def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_
     types = set()
     for tree in (dynamic, static_tree, sensor_static):
         types |= _node_types(tree)
+    if summary is not None:
+        if not _ours(type(summary)):
+            return None
+        types.add(type(summary))
     allowed = _PLAIN + (tuple, list, dict, np.ndarray, jax.ShapeDtypeStruct, jax.Array)
     if any(not (_ours(kind) or issubclass(kind, allowed)) for kind in types):
         return None
@@ -147,6 +155,7 @@ def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_
         "static " + str(jax.tree.structure(static_tree)), "statics " + repr(statics),
         "sensor " + str(jax.tree.structure(sensor_static)),
         f"substeps {int(substeps)}", f"coordinates {int(n_coordinates)}",
+        f"summary {summary!r}",
     ]
     for treedef, structure in splits:
         parts.append("split " + str(treedef))

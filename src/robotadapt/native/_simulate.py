@@ -61,12 +61,24 @@ def _parts(dynamic, static, splits, sensor, dt):
     return _sim._Parts(plant, controller, schedule, noise, sensor, limit, bound, workspace, dt)
 
 
-def _program(dynamic, static, splits, reference, sensor, substeps):
-    """The :class:`LoopProgram` of this structure (built once per process and structure)."""
+def _streaming(summary) -> bool:
+    """Whether the loop accumulates ``summary`` itself (:class:`~robotadapt.study.metrics.RunMetrics`)."""
+    if summary is None:
+        return False
+    from ..study.metrics import RunMetrics
+
+    return isinstance(summary, RunMetrics)
+
+
+def _program(dynamic, static, splits, reference, sensor, substeps, summary=None):
+    """The :class:`LoopProgram` of this structure (built once per process and structure).
+
+    ``summary``: a streaming summary (:func:`_streaming`) the loop accumulates, or ``None``.
+    """
     leaves = jax.tree.leaves(dynamic)
     key = (jax.tree.structure(dynamic), tuple((np.shape(leaf)[1:], str(leaf.dtype)) for leaf in leaves), static,
            splits, _batch._Static(eqx.filter(sensor, eqx.is_array, inverse=True)), substeps,
-           np.shape(reference.q)[1])
+           np.shape(reference.q)[1], summary)
     program = _PROGRAMS.get(key)
     if program is None:
         one_run = jax.tree.map(lambda leaf: jax.ShapeDtypeStruct(np.shape(leaf)[1:], leaf.dtype), dynamic)
@@ -83,8 +95,11 @@ def _program(dynamic, static, splits, reference, sensor, substeps):
             x = eqx.tree_at(lambda s: s.key, x, jax.ShapeDtypeStruct(np.shape(per_run_key)[1:], per_run_key.dtype),
                             is_leaf=lambda v: v is None)
         disk_key = _graphs.structure_key(one_run, static.tree, splits, eqx.filter(sensor, eqx.is_array, inverse=True),
-                                         substeps, n)
-        program = LoopProgram(parts_dynamic, parts_static, first, x, substeps, cache_key=disk_key)
+                                         substeps, n, summary)
+        if summary is not None:
+            events = jax.ShapeDtypeStruct(np.shape(parts.schedule.times), np.float64)
+            parts_dynamic = (parts_dynamic, events)
+        program = LoopProgram(parts_dynamic, parts_static, first, x, substeps, cache_key=disk_key, summary=summary)
         if len(_PROGRAMS) > 64:
             _PROGRAMS.clear()
         _PROGRAMS[key] = program
@@ -110,12 +125,16 @@ def batched(dynamic, static, splits, reference, sensor, substeps, summary=None, 
     -------
     SimulationResult or pytree
         NumPy arrays with a leading run axis (``t`` and the desired signals shared), or the
-        summaries.
+        summaries. A :class:`~robotadapt.study.metrics.RunMetrics` summary is accumulated
+        inside the C loop sample by sample (no time series is stored, the lanes and threads
+        as without it) and finished in JAX from the accumulators; any other summary is
+        evaluated by JAX on the recorded time series.
     """
     if isinstance(reference, _sim.OnlineAdmittance):
         raise UnsupportedOperation("the native loop takes sampled references; a run with an online reference "
                                    "(OnlineAdmittance) runs on the JAX backend: pass backend='jax'")
-    program = _program(dynamic, static, splits, reference, sensor, substeps)
+    streaming = _streaming(summary)
+    program = _program(dynamic, static, splits, reference, sensor, substeps, summary if streaming else None)
     leaves = jax.tree.leaves(dynamic)
     runs = np.shape(leaves[0])[0]
     t = np.asarray(reference.t)
@@ -127,7 +146,14 @@ def batched(dynamic, static, splits, reference, sensor, substeps, summary=None, 
                                   if eqx.is_array(leaf) else leaf, sensor)
     parts = _parts(_as_jax(dynamic), static, splits, per_run_sensor, jnp.full((runs,), dt))
     parts_dynamic = eqx.filter(parts, lambda leaf: isinstance(leaf, jax.Array))
-    dyn = _flat_runs(parts_dynamic, runs)
+    ends = None
+    if streaming:
+        from ..study.metrics import interval_ends
+
+        ends = jax.vmap(interval_ends, in_axes=(None, 0))(jnp.asarray(t), parts.schedule.times)
+        dyn = _flat_runs((parts_dynamic, ends), runs)
+    else:
+        dyn = _flat_runs(parts_dynamic, runs)
     ref0 = np.concatenate([t[:1], *(np.asarray(a, dtype=float)[0] for a in (reference.q, reference.qd,
                                                                             reference.qdd))])
     xs = program.sample_inputs(reference)
@@ -135,21 +161,32 @@ def batched(dynamic, static, splits, reference, sensor, substeps, summary=None, 
     if program.n_pre:
         pres = program.draws(xs, _keys_batched(jnp.asarray(dynamic[6]), n))
     carry, recs = program.run(dyn, ref0, xs, pres, threads=default_threads() if threads is None else threads)
-    final, (q, qd, qdd, tau, estimates) = program.unflatten(carry, recs)
-    noise = parts.noise
+    if streaming:     # the loop kept the summary's accumulators, not the time series
+        (final, (accumulators, _)), _ = program.unflatten(carry, recs)
+        series = dict.fromkeys(_SERIES)
+    else:
+        final, (q, qd, qdd, tau, estimates) = program.unflatten(carry, recs)
+        series = dict(t=t, q=q, qd=qd, qdd=qdd, q_desired=np.asarray(reference.q), qd_desired=np.asarray(reference.qd),
+                      qdd_desired=np.asarray(reference.qdd), tau=tau, estimates=estimates)
+    noise, n_dof = parts.noise, np.shape(reference.q)[-1]
     result = SimulationResult(
-        t=t, q=q, qd=qd, qdd=qdd, q_desired=np.asarray(reference.q), qd_desired=np.asarray(reference.qd),
-        qdd_desired=np.asarray(reference.qdd), tau=tau, estimates=estimates, status=final.status,
+        **series, status=final.status,
         failure_time=final.failure_time, failure_q=final.failure_q, failure_qd=final.failure_qd,
         coordinate_names=parts.plant.coordinate_names, parameter_names=parts.controller.model.parameter_names,
         saturation_time=final.saturated * dt, simulated_time=final.samples_run * dt,
         workspace_exit_time=final.exit_time, time_outside_workspace=final.outside * dt,
-        noise_std=None if noise is None else np.stack([_per_run(noise.q_std, runs, q.shape[-1]),
-                                                       _per_run(noise.qd_std, runs, q.shape[-1])], axis=1),
+        noise_std=None if noise is None else np.stack([_per_run(noise.q_std, runs, n_dof),
+                                                       _per_run(noise.qd_std, runs, n_dof)], axis=1),
     )
     if summary is None:
         return result
+    if streaming:
+        return _finished(program, summary, accumulators, result, parts.schedule.times, n)
     return _summaries(program, summary, result, parts)
+
+
+_SERIES = ("t", "q", "qd", "qdd", "q_desired", "qd_desired", "qdd_desired", "tau", "estimates")
+"""The time-series fields of a result (``None`` in a streaming summary's)."""
 
 
 def _per_run(value, runs, n):
@@ -182,6 +219,24 @@ def _summaries(program, summary, result, parts):
         fn = jax.jit(jax.vmap(one, in_axes=(axes, 0)))
         cache[summary] = fn
     out = fn(jax.tree.map(jnp.asarray, result), parts_dynamic)
+    return jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out)
+
+
+def _finished(program, summary, accumulators, result, events, samples):
+    """A streaming summary's values from the loop's accumulators: ``summary.finish`` of every run, in JAX."""
+    from ..study.metrics import flatten_metrics
+
+    cache = program.__dict__.setdefault("summaries", {})
+    fn = cache.get(summary)
+    if fn is None:
+        axes = jax.tree.map(lambda _: 0, result)   # the time series are None: per-run fields only
+
+        def one(accumulators, result, events):
+            return flatten_metrics(summary.finish(accumulators, result, events, samples))
+
+        fn = jax.jit(jax.vmap(one, in_axes=(0, axes, 0)))
+        cache[summary] = fn
+    out = fn(jax.tree.map(jnp.asarray, accumulators), jax.tree.map(jnp.asarray, result), jnp.asarray(events))
     return jax.tree.map(lambda leaf: np.asarray(leaf) if eqx.is_array(leaf) else leaf, out)
 
 

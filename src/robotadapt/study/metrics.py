@@ -62,10 +62,6 @@ SCALAR_KEYS = ("status", "failure_time_s", "max_cartesian_error_m", "payload_cha
 """Keys of :meth:`RunMetrics.nested` that are scalars; the others map names to scalars (or list events)."""
 
 
-def _masked_mean(values, mask):
-    return jnp.sum(jnp.where(mask, values, 0.0)) / jnp.sum(mask)
-
-
 def _named(names, values) -> dict:
     return {name: values[i] for i, name in enumerate(names)}
 
@@ -123,19 +119,84 @@ class RunMetrics:
 
         ``bounds``, a pair of arrays ``(lower, upper)``, replaces :attr:`lower` and
         :attr:`upper` (traced, so runs with other bounds share one compiled program).
+
+        Every metric is a reduction over the samples (:data:`REDUCTIONS`) of a per-sample term
+        (:meth:`terms`), finished by :meth:`finish`; here the terms are computed on the whole
+        time series at once, and the native backend accumulates the same terms sample by
+        sample inside its loop (:meth:`accumulate`), so no time series is stored.
         """
-        t, ok, error, names = result.t, result.status == Status.COMPLETED, result.error, result.coordinate_names
+        t, tau = result.t, result.tau
+        terms = self.terms(plant, schedule.times, interval_ends(t, schedule.times), t, result.q, result.q_desired,
+                           tau[1:], tau[:-1], False, result.estimates, result.parameter_names, bounds)
+        reduced = {name: REDUCTIONS[kind](value) for name, (kind, value) in terms.items()}
+        return self.finish(reduced, result, schedule.times, t.shape[0], bounds)
+
+    def _bounds(self, bounds):
+        if bounds is None and self.adaptive and self.lower is not None and self.upper is not None:
+            return jnp.asarray(self.lower), jnp.asarray(self.upper)
+        return bounds
+
+    def terms(self, plant, events, ends, t, q, q_desired, tau, tau_before, first, estimates, parameters,
+              bounds=None) -> dict:
+        """The per-sample values the metrics reduce: ``{name: (reduction, value)}``.
+
+        Every argument but the first three and the names has the same leading sample axes
+        (none for one sample, ``(N,)`` for a whole run), except ``tau`` and ``tau_before``:
+        the force of a sample and of the one before it (``result.tau[1:]`` and
+        ``result.tau[:-1]`` for a whole run), whose squared change is the roughness; ``first``
+        marks the first sample, which has no change. ``events`` are the schedule's event
+        times, ``ends`` :func:`interval_ends` of them. Reductions are :data:`REDUCTIONS`' names.
+        """
+        error = q_desired - q
+        out = {"abs_error": ("max", jnp.abs(error)), "square_error": ("sum", error**2)}
+        if self.cartesian:
+            gap = end_effector_position(plant, q) - end_effector_position(plant, q_desired)
+            out["cartesian_error"] = ("max", jnp.linalg.norm(gap, axis=-1))
+        out["roughness"] = ("sum", jnp.where(first, 0.0, (tau - tau_before) ** 2))
+        if events.shape[0]:
+            after = jnp.asarray(t >= events[-1])
+            out["error_after_last_event"] = ("max", jnp.where(after[..., None], jnp.abs(error), -jnp.inf))
+        if not self.adaptive:
+            return out
+        out.update(initial_parameters=("first", estimates), final_parameters=("last", estimates),
+                   estimate_min=("min", estimates), estimate_max=("max", estimates))
+        bounds = self._bounds(bounds)
+        if bounds is not None:
+            at_bound = (estimates <= bounds[0]) | (estimates >= bounds[1])
+            out["at_bound"] = ("sum", at_bound.astype(estimates.dtype))
+        if not (events.shape[0] and self.payload_weights and self.payload_weights[0]):
+            return out
+        for index in range(events.shape[0]):
+            weights = dict(self.payload_weights[index]) if index < len(self.payload_weights) else {}
+            combined = sum((weight * estimates[..., parameters.index(name)] for name, weight in weights.items()),
+                           jnp.zeros_like(t))
+            event = events[index]
+            # The interval the event starts ends at the next event (or the run's end).
+            inside = t < events[index + 1] if index + 1 < events.shape[0] else jnp.ones_like(t, dtype=bool)
+            before = (t >= event - self.payload_window) & (t < event)
+            later = inside & (t >= ends[index] - self.payload_window)
+            for window, mask in (("before", before), ("later", later)):
+                out[f"payload_{window}_{index}"] = ("sum", jnp.where(mask, combined, 0.0))
+                out[f"payload_{window}_samples_{index}"] = ("sum", mask.astype(t.dtype))
+        return out
+
+    def finish(self, reduced, result, events, samples: int, bounds=None) -> dict:
+        """The :meth:`nested` dict from the reduced :meth:`terms` and the run's status fields.
+
+        ``result`` needs its status, failure, saturation and workspace fields and names only
+        (its time series may be ``None``); ``samples`` is the run's number of samples ``N``.
+        """
+        ok, names, parameters = result.status == Status.COMPLETED, result.coordinate_names, result.parameter_names
 
         def finite(value):
             return jnp.where(ok, value, jnp.nan)
 
         out = {"status": result.status, "failure_time_s": result.failure_time,
-               "max_abs_error": _named(names, finite(jnp.max(jnp.abs(error), axis=0))),
-               "rms_error": _named(names, finite(jnp.sqrt(jnp.mean(error**2, axis=0))))}
+               "max_abs_error": _named(names, finite(reduced["abs_error"])),
+               "rms_error": _named(names, finite(jnp.sqrt(reduced["square_error"] / samples)))}
         if self.cartesian:
-            gap = end_effector_position(plant, result.q) - end_effector_position(plant, result.q_desired)
-            out["max_cartesian_error_m"] = finite(jnp.max(jnp.linalg.norm(gap, axis=-1)))
-        out["torque_roughness"] = _named(names, finite(jnp.sqrt(jnp.mean(jnp.diff(result.tau, axis=0) ** 2, axis=0))))
+            out["max_cartesian_error_m"] = finite(reduced["cartesian_error"])
+        out["torque_roughness"] = _named(names, finite(jnp.sqrt(reduced["roughness"] / (samples - 1))))
         if result.saturation_time is not None and result.simulated_time is not None:
             simulated = result.simulated_time
             out["saturation_time_s"] = _named(names, result.saturation_time)
@@ -146,43 +207,61 @@ class RunMetrics:
             out["workspace"] = {"left": jnp.isfinite(exit_time),
                                 "first_exit_time_s": jnp.where(jnp.isfinite(exit_time), exit_time, jnp.nan),
                                 "time_outside_s": result.time_outside_workspace}
-        events = schedule.times
         if events.shape[0]:
-            after = t >= events[-1]
-            out["max_abs_error_after_last_event"] = _named(names, finite(jnp.max(
-                jnp.where(after[:, None], jnp.abs(error), -jnp.inf), axis=0)))
-        if self.adaptive:
-            if bounds is None and self.lower is not None and self.upper is not None:
-                bounds = (jnp.asarray(self.lower), jnp.asarray(self.upper))
-            self._estimates(out, result, events, finite, bounds)
-        return out
-
-    def _estimates(self, out, result, events, finite, bounds):
-        estimates, parameters = result.estimates, result.parameter_names
-        out["initial_parameters"] = _named(parameters, finite(estimates[0]))
-        out["final_parameters"] = _named(parameters, finite(estimates[-1]))
-        out["estimate_min"] = _named(parameters, finite(jnp.min(estimates, axis=0)))
-        out["estimate_max"] = _named(parameters, finite(jnp.max(estimates, axis=0)))
-        if bounds is not None:
-            at_bound = (estimates <= bounds[0]) | (estimates >= bounds[1])
-            out["fraction_at_bound"] = _named(parameters, finite(jnp.mean(at_bound.astype(estimates.dtype), axis=0)))
-        if not (events.shape[0] and self.payload_weights and self.payload_weights[0]):
-            return
-        t, changes = result.t, []
-        for index in range(events.shape[0]):
-            weights = dict(self.payload_weights[index]) if index < len(self.payload_weights) else {}
-            combined = sum((weight * estimates[:, parameters.index(name)] for name, weight in weights.items()),
-                           jnp.zeros_like(t))
-            event = events[index]
-            # The interval the event starts ends at the next event (or the run's end).
-            inside = t < events[index + 1] if index + 1 < events.shape[0] else jnp.ones_like(t, dtype=bool)
-            end = jnp.max(jnp.where(inside, t, -jnp.inf))
-            before = (t >= event - self.payload_window) & (t < event)
-            later = inside & (t >= end - self.payload_window)
-            changes.append(finite(_masked_mean(combined, later) - _masked_mean(combined, before)))
+            out["max_abs_error_after_last_event"] = _named(names, finite(reduced["error_after_last_event"]))
+        if not self.adaptive:
+            return out
+        for key in ("initial_parameters", "final_parameters", "estimate_min", "estimate_max"):
+            out[key] = _named(parameters, finite(reduced[key]))
+        if "at_bound" in reduced:
+            out["fraction_at_bound"] = _named(parameters, finite(reduced["at_bound"] / samples))
+        if "payload_before_0" not in reduced:
+            return out
+        changes = [finite(reduced[f"payload_later_{index}"] / reduced[f"payload_later_samples_{index}"]
+                          - reduced[f"payload_before_{index}"] / reduced[f"payload_before_samples_{index}"])
+                   for index in range(events.shape[0])]
         out["payload_change_estimate_kg"] = changes[0]
         if len(changes) > 1:
             out["payload_change_estimates_kg"] = changes
+        return out
+
+    @staticmethod
+    def start(terms) -> dict:
+        """The accumulators of :meth:`accumulate` before the first sample (``terms``: one sample's, or their shapes)."""
+        initial = {"max": -jnp.inf, "min": jnp.inf, "sum": 0.0, "first": 0.0, "last": 0.0}
+        return {name: jnp.full(jnp.shape(value), initial[kind], dtype=value.dtype)
+                for name, (kind, value) in terms.items()}
+
+    @staticmethod
+    def accumulate(accumulators, terms, first) -> dict:
+        """The accumulators after one more sample's ``terms`` (``first``: it is the run's first sample).
+
+        ``max``/``min`` keep the running extreme (a NaN stays, as in :data:`REDUCTIONS`), ``sum``
+        adds, ``first`` keeps the first sample's value, ``last`` the latest.
+        """
+        step = {"max": jnp.maximum, "min": jnp.minimum, "sum": jnp.add,
+                "first": lambda acc, value: jnp.where(first, value, acc), "last": lambda acc, value: value}
+        return {name: step[kind](accumulators[name], value) for name, (kind, value) in terms.items()}
+
+
+REDUCTIONS = {"max": lambda value: jnp.max(value, axis=0), "min": lambda value: jnp.min(value, axis=0),
+              "sum": lambda value: jnp.sum(value, axis=0), "first": lambda value: value[0],
+              "last": lambda value: value[-1]}
+"""How :meth:`RunMetrics.terms` are reduced over a run's samples (leading axis)."""
+
+
+def interval_ends(t, events):
+    """``(E,)``: the last sample time of the interval each event starts (before the next event, or the run's last).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> [float(v) for v in interval_ends(np.arange(6) * 0.5, np.array([0.6, 1.8]))]
+    [1.5, 2.5]
+    """
+    ends = [jnp.max(jnp.where(t < events[index + 1] if index + 1 < events.shape[0] else jnp.ones_like(t, dtype=bool),
+                              t, -jnp.inf)) for index in range(events.shape[0])]
+    return jnp.stack(ends) if ends else jnp.zeros((0,), dtype=jnp.result_type(t))
 
 
 def flatten_metrics(nested: dict, prefix: str = "") -> dict:
