@@ -1,8 +1,9 @@
 """The import graph of ``src/robotadapt``: no cycles, and the layers import only downwards.
 
 The graph is built from the source's syntax trees (every ``import`` and ``from ... import``,
-at module level and inside functions, relative imports resolved), without importing
-anything, so it sees imports that run only on some paths. Rules (``docs/architecture.md``):
+at module level and inside functions, relative imports resolved, and
+``importlib.import_module`` of a literal name), without importing anything, so it sees
+imports that run only on some paths. Rules (``docs/architecture.md``):
 
 * no cycles (a cycle is printed module by module);
 * ``robotadapt.study`` never imports ``robotadapt.report`` (``robotadapt.pipeline`` is the
@@ -46,11 +47,22 @@ def _base(module: str, path: Path, level: int) -> str:
     return package
 
 
+def _is_import_module_call(node) -> bool:
+    """``importlib.import_module("<literal>")`` (or ``import_module(...)``) with a string literal."""
+    if not (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)):
+        return False
+    function = node.func
+    name = function.attr if isinstance(function, ast.Attribute) else getattr(function, "id", None)
+    return name == "import_module"
+
+
 def import_graph(source: Path = SOURCE, root: str = ROOT) -> dict[str, set[str]]:
     """``{module: modules of the package it imports}`` from the syntax trees (functions included).
 
     ``from pkg import name`` is an edge to ``pkg.name`` where that is a module, else to ``pkg``;
-    ``import a.b.c`` an edge to ``a.b.c``. Imports from outside the package are left out.
+    ``import a.b.c`` and ``importlib.import_module("a.b.c")`` an edge to ``a.b.c``. Imports from
+    outside the package are left out.
     """
     modules = module_names(source, root)
     graph = {name: set() for name in modules}
@@ -66,6 +78,8 @@ def import_graph(source: Path = SOURCE, root: str = ROOT) -> dict[str, set[str]]
                 for alias in node.names:
                     child = f"{package}.{alias.name}"
                     targets.append(child if child in modules else package)
+            elif _is_import_module_call(node):   # importlib.import_module("robotadapt.x"): an import too
+                targets = [node.args[0].value]
             for target in targets:
                 while target and target not in modules:   # `import robotadapt.sim.x.attr` -> the module
                     target = target.rpartition(".")[0]
@@ -111,7 +125,7 @@ def graph():
     return import_graph()
 
 
-def test_the_builder_sees_function_level_and_relative_imports(tmp_path):
+def test_the_builder_sees_function_level_relative_and_import_module_imports(tmp_path):
     package = tmp_path / "pkg"
     (package / "sub").mkdir(parents=True)
     (package / "__init__.py").write_text("")
@@ -119,9 +133,10 @@ def test_the_builder_sees_function_level_and_relative_imports(tmp_path):
     (package / "sub" / "__init__.py").write_text("from . import b\n")
     (package / "sub" / "b.py").write_text("import os\n\ndef f():\n    from ..a import g\n    return g\n")
     (package / "c.py").write_text("import pkg.sub.b\nfrom pkg import a, missing\n")
+    (package / "d.py").write_text("import importlib\n_a = importlib.import_module('pkg.a')\n")
     graph = import_graph(tmp_path, "pkg")
     assert graph == {"pkg": set(), "pkg.a": {"pkg.sub.b"}, "pkg.sub": {"pkg.sub.b"}, "pkg.sub.b": {"pkg.a"},
-                     "pkg.c": {"pkg", "pkg.a", "pkg.sub.b"}}
+                     "pkg.c": {"pkg", "pkg.a", "pkg.sub.b"}, "pkg.d": {"pkg.a"}}
     assert find_cycle(graph) in (["pkg.a", "pkg.sub.b", "pkg.a"], ["pkg.sub.b", "pkg.a", "pkg.sub.b"])
     assert find_cycle({"x": {"y"}, "y": set()}) is None
 

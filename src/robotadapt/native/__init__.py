@@ -32,7 +32,8 @@ from ._errors import CompilerNotFound, NativeUnavailable, UnsupportedOperation
 from ._export import ExportedController, export_controller, export_scenario_controller
 from ._function import NativeFunction
 from ..sim.backend import with_fallback
-from ._simulate import batched, default_threads, simulate, simulate_batch, simulate_structured
+from ._simulate import batched, default_threads, simulate_structured
+from ._api import simulate, simulate_batch
 
 __all__ = ["CompilerNotFound", "ExportedController", "NativeDynamics", "NativeFunction", "NativeUnavailable",
            "UnsupportedOperation", "batched", "cache_dir", "compile", "default_threads", "export_controller",

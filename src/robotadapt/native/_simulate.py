@@ -13,7 +13,6 @@ replacing one call: :func:`simulate_structured` (for ``_simulate_structured``) a
 
 from __future__ import annotations
 
-import importlib
 import os
 
 import equinox as eqx
@@ -21,13 +20,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..reference._admittance import OnlineAdmittance
+from ..sim._loop import _Parts
+from ..sim._structure import _Static, merge_structure
 from ..sim.result import SimulationResult
 from . import _graphs
 from ._program import LoopProgram, _First, sample_steps
 from ._errors import UnsupportedOperation
 
-_sim = importlib.import_module("robotadapt.sim.simulate")
-_batch = importlib.import_module("robotadapt.sim.batch")
 
 _PROGRAMS: dict = {}
 
@@ -55,10 +55,10 @@ _keys_batched = jax.jit(jax.vmap(_keys, in_axes=(0, None)), static_argnums=1)
 def _parts(dynamic, static, splits, sensor, dt):
     """The loop's ``_Parts`` of a (stacked) batch, as ``robotadapt.sim.batch._batched`` rebuilds one run's."""
     plant_rest, controller_rest, schedule, noise, limit, bound, _key, workspace = eqx.combine(dynamic, static.tree)
-    plant = _sim.merge_structure(plant_rest, splits[0])
+    plant = merge_structure(plant_rest, splits[0])
     controller = eqx.tree_at(lambda c: c.model, controller_rest,
-                             _sim.merge_structure(controller_rest.model, splits[1]))
-    return _sim._Parts(plant, controller, schedule, noise, sensor, limit, bound, workspace, dt)
+                             merge_structure(controller_rest.model, splits[1]))
+    return _Parts(plant, controller, schedule, noise, sensor, limit, bound, workspace, dt)
 
 
 def _streaming(summary) -> bool:
@@ -77,7 +77,7 @@ def _program(dynamic, static, splits, reference, sensor, substeps, summary=None)
     """
     leaves = jax.tree.leaves(dynamic)
     key = (jax.tree.structure(dynamic), tuple((np.shape(leaf)[1:], str(leaf.dtype)) for leaf in leaves), static,
-           splits, _batch._Static(eqx.filter(sensor, eqx.is_array, inverse=True)), substeps,
+           splits, _Static(eqx.filter(sensor, eqx.is_array, inverse=True)), substeps,
            np.shape(reference.q)[1], summary)
     program = _PROGRAMS.get(key)
     if program is None:
@@ -130,7 +130,7 @@ def batched(dynamic, static, splits, reference, sensor, substeps, summary=None, 
         as without it) and finished in JAX from the accumulators; any other summary is
         evaluated by JAX on the recorded time series.
     """
-    if isinstance(reference, _sim.OnlineAdmittance):
+    if isinstance(reference, OnlineAdmittance):
         raise UnsupportedOperation("the native loop takes sampled references; a run with an online reference "
                                    "(OnlineAdmittance) runs on the JAX backend: pass backend='jax'")
     streaming = _streaming(summary)
@@ -252,7 +252,7 @@ def simulate_structured(plant_rest, controller_rest, splits, reference, schedule
     per_run = (plant_rest, controller_rest, schedule, noise, torque_limit, divergence_bound, key, workspace)
     dynamic, static = eqx.partition(per_run, eqx.is_array)
     stacked = jax.tree.map(lambda leaf: np.asarray(leaf)[None], dynamic)
-    out = batched(stacked, _batch._Static(static), splits, reference, sensor, substeps, threads=threads)
+    out = batched(stacked, _Static(static), splits, reference, sensor, substeps, threads=threads)
     names = [name for name in _PER_RUN if getattr(out, name) is not None]
     return eqx.tree_at(lambda r: [getattr(r, name) for name in names], out, [getattr(out, name)[0] for name in names])
 
@@ -260,68 +260,3 @@ def simulate_structured(plant_rest, controller_rest, splits, reference, schedule
 _PER_RUN = ("q", "qd", "qdd", "tau", "estimates", "status", "failure_time", "failure_q", "failure_qd",
             "saturation_time", "simulated_time", "workspace_exit_time", "time_outside_workspace", "noise_std")
 """The fields of a batch's result with a leading run axis (the others are shared)."""
-
-
-def simulate(plant, controller, reference, *, schedule=None, noise=None, sensor=None, torque_limit=None,
-             substeps: int = 4, divergence_bound: float = 1e6, seed: int = 0, check: bool = True,
-             workspace=None, max_memory_gb: float | None = None, max_substeps: int | None = None):
-    """:func:`robotadapt.sim.simulate` with ``backend="native"``: the whole closed loop in C (one foreign call per run).
-
-    Same arguments, validation, errors and results (NumPy arrays instead of JAX arrays); the
-    trajectories equal the JAX path's to rounding (``tests/test_native.py``: <= 1e-12 relative
-    to each signal's largest value). Measurement noise is drawn by JAX (the same numbers as the
-    JAX path) before the loop runs.
-
-    Raises
-    ------
-    NativeUnavailable
-        When no C compiler works (:class:`CompilerNotFound`) or the loop holds an operation the
-        emitter cannot translate (:class:`UnsupportedOperation`, naming it): use the JAX backend.
-    ModelError, SimulationError
-        As :func:`robotadapt.sim.simulate`.
-
-    Examples
-    --------
-    >>> import numpy as np, robotadapt as ra
-    >>> from robotadapt.reference import point_to_point
-    >>> arm = ra.robot("planar_2r")
-    >>> controller = ra.ComputedTorque(arm, kp=36.0, kv=12.0)
-    >>> reference = point_to_point([0.0, 0.5], [0.3, 1.0], duration=0.2, dt=0.01)
-    >>> result = simulate(arm, controller, reference)
-    >>> result.q.shape, int(result.status)
-    ((21, 2), 0)
-    >>> expected = ra.simulate(arm, controller, reference)
-    >>> bool(np.allclose(result.q, expected.q, rtol=1e-12, atol=1e-15))
-    True
-    """
-    return _sim.simulate(plant, controller, reference, schedule=schedule, noise=noise, sensor=sensor,
-                         torque_limit=torque_limit, substeps=substeps, divergence_bound=divergence_bound, seed=seed,
-                         check=check, workspace=workspace, max_memory_gb=max_memory_gb, max_substeps=max_substeps,
-                         backend="native")
-
-
-def simulate_batch(runs, reference, *, sensor=None, substeps: int = 4, summary=None, batch_size: int | None = None,
-                   check: bool = False, layout: str = "scalar", block_size: int | None = _batch.BLOCK_SIZE,
-                   max_memory_gb: float | None = None, max_substeps: int | None = None, threads: int | None = None):
-    """:func:`robotadapt.sim.simulate_batch` with every run's loop in C, the runs shared among threads.
-
-    ``simulate_batch(..., backend="native")``: same arguments, validation and results
-    (``layout`` is the JAX program's: the native loop has one). ``threads`` (default: the CPUs
-    this process may use) threads each run their share of a block in one foreign call, the
-    GIL released.
-
-    Examples
-    --------
-    >>> import robotadapt as ra
-    >>> from robotadapt.reference import point_to_point
-    >>> from robotadapt.sim.batch import Run
-    >>> arm = ra.robot("planar_2r")
-    >>> reference = point_to_point([0.0, 0.5], [0.3, 1.0], duration=0.1, dt=0.01)
-    >>> runs = [Run(arm, ra.ComputedTorque(arm, kp, 2 * kp ** 0.5)) for kp in (16.0, 36.0, 64.0)]
-    >>> simulate_batch(runs, reference, threads=2).q.shape
-    (3, 11, 2)
-    """
-    return _batch.simulate_batch(runs, reference, sensor=sensor, substeps=substeps, summary=summary,
-                                 batch_size=batch_size, check=check, layout=layout, block_size=block_size,
-                                 max_memory_gb=max_memory_gb, max_substeps=max_substeps, backend="native",
-                                 threads=threads)

@@ -22,7 +22,7 @@ RK4 stage, so a sample costs ``4 * substeps`` evaluations of the plant, not ``4 
 
 :func:`_scan` runs the step scalar by scalar (:mod:`robotadapt.sim.scalarize`) or on the
 arrays as they are. ``parts`` is the run's validated, per-run inputs
-(:class:`robotadapt.sim.simulate._Parts`: plant, controller, schedule, noise, sensor options,
+(:class:`_Parts`: plant, controller, schedule, noise, sensor options,
 torque limit, divergence bound, workspace, ``dt`` and an online reference or ``None``); the
 setpoint of a sample comes from the inputs (a sampled trajectory) or, for an online reference
 (:class:`robotadapt.reference.OnlineAdmittance`), from its state in the carry, which each
@@ -47,6 +47,21 @@ from ..dynamics.terms import bias_vector, mass_matrix
 from ..errors import ModelError
 from .scalarize import is_scalar_array, scalarize, to_scalars
 from .status import Status
+
+
+class _Parts(eqx.Module):
+    """Everything of a run that is not per-sample: the pieces :func:`prepare` validated."""
+
+    plant: AbstractModel
+    controller: AbstractController
+    schedule: ParameterSchedule
+    noise: MeasurementNoise | None
+    sensor: SensorOptions
+    torque_limit: jax.Array
+    divergence_bound: jax.Array
+    workspace: Workspace
+    dt: jax.Array
+    reference: OnlineAdmittance | None = None   # an online reference (its setpoints come from the carry)
 
 
 class _Carry(eqx.Module):

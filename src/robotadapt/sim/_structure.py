@@ -125,3 +125,31 @@ def split_parts(plant, controller):
     model_rest, model_split = _split_structure_of(controller.model)
     controller_rest = eqx.tree_at(lambda c: c.model, controller, model_rest)
     return plant_rest, controller_rest, (plant_split, model_split)
+
+
+def _static_key(value):
+    """A hashable key of a static (non-array) leaf; functions compare by code and captured values."""
+    if callable(value) and hasattr(value, "__code__"):
+        cells = tuple(_static_key(cell.cell_contents) for cell in (value.__closure__ or ()))
+        return ("function", value.__code__, cells, _static_key(value.__defaults__))
+    if isinstance(value, (tuple, list)):
+        return (type(value).__name__,) + tuple(_static_key(v) for v in value)
+    try:
+        hash(value)
+        return value
+    except TypeError:
+        return ("id", id(value))
+
+
+class _Static:
+    """The static part of a batch, hashed by :func:`_static_key` so equal code means one program."""
+
+    def __init__(self, tree):
+        self.tree = tree
+        self._key = (jax.tree.structure(tree), _static_key(jax.tree.leaves(tree)))
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Static) and self._key == other._key

@@ -34,7 +34,7 @@ from .backend import choose_backend, run_on_backend
 from .cache import enable_compilation_cache
 from ..limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
-from ._structure import _split_structure_of
+from ._structure import _Static, _split_structure_of, _static_key
 
 # ``robotadapt.sim.simulate`` is shadowed by the function of that name in the package namespace.
 _sim = importlib.import_module("robotadapt.sim.simulate")
@@ -70,34 +70,6 @@ class Run:
     seed: int = 0
     workspace: Any = None
     reference: Any = None
-
-
-def _static_key(value):
-    """A hashable key of a static (non-array) leaf; functions compare by code and captured values."""
-    if callable(value) and hasattr(value, "__code__"):
-        cells = tuple(_static_key(cell.cell_contents) for cell in (value.__closure__ or ()))
-        return ("function", value.__code__, cells, _static_key(value.__defaults__))
-    if isinstance(value, (tuple, list)):
-        return (type(value).__name__,) + tuple(_static_key(v) for v in value)
-    try:
-        hash(value)
-        return value
-    except TypeError:
-        return ("id", id(value))
-
-
-class _Static:
-    """The static part of a batch, hashed by :func:`_static_key` so equal code means one program."""
-
-    def __init__(self, tree):
-        self.tree = tree
-        self._key = (jax.tree.structure(tree), _static_key(jax.tree.leaves(tree)))
-
-    def __hash__(self):
-        return hash(self._key)
-
-    def __eq__(self, other):
-        return isinstance(other, _Static) and self._key == other._key
 
 
 class _Prepared:

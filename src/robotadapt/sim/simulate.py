@@ -28,7 +28,7 @@ from ..errors import ModelError
 from ..model.base import AbstractModel
 from ..registry import BACKENDS
 from ..reference._admittance import OnlineAdmittance
-from ._loop import _initial_carry, _scan, _Step
+from ._loop import _initial_carry, _Parts, _scan, _Step
 from ._structure import (  # noqa: F401 -- re-exported: sim.batch and the tests use them from here
     Structure,
     _memo_by_identity,
@@ -124,21 +124,6 @@ def _numbers(value, name):
     except (TypeError, ValueError):
         raise ModelError(f"{name} must be a number or an array of numbers, got {value!r}") from None
     return array
-
-
-class _Parts(eqx.Module):
-    """Everything of a run that is not per-sample: the pieces :func:`prepare` validated."""
-
-    plant: AbstractModel
-    controller: AbstractController
-    schedule: ParameterSchedule
-    noise: MeasurementNoise | None
-    sensor: SensorOptions
-    torque_limit: jax.Array
-    divergence_bound: jax.Array
-    workspace: Workspace
-    dt: jax.Array
-    reference: OnlineAdmittance | None = None   # an online reference (its setpoints come from the carry)
 
 
 def _reference_keys(key, n_samples):

@@ -31,7 +31,6 @@ tuner keeps the best *feasible* point by the exact objective (the max Cartesian 
 
 from __future__ import annotations
 
-import importlib
 import time
 
 import equinox as eqx
@@ -42,10 +41,10 @@ import numpy as np
 from .. import _jax  # noqa: F401 -- JAX's 64-bit mode on before any array (robotadapt._jax)
 from ..config import apply_overrides, parse
 from ..errors import ConfigError
+from ..sim.simulate import _simulate, prepare
 from ..sweep.engine import _pieces
 from ..sweep.spec import expand_overrides, resolve_keys
 
-_sim = importlib.import_module("robotadapt.sim.simulate")
 AFFINE_RTOL = 1e-9
 
 
@@ -74,7 +73,7 @@ class Evaluator:
         self.targets = resolve_keys(space.keys, data, base)
         theta0 = np.asarray(start, dtype=float)
         run, reference, sensor, substeps, summary = self._pieces(theta0, factory)
-        self.arguments = _sim.prepare(run.plant, run.controller, reference, schedule=run.schedule, noise=run.noise,
+        self.arguments = prepare(run.plant, run.controller, reference, schedule=run.schedule, noise=run.noise,
                                       sensor=sensor, torque_limit=run.torque_limit,
                                       divergence_bound=run.divergence_bound, seed=run.seed, workspace=run.workspace)
         self.substeps, self.summary = substeps, summary
@@ -129,7 +128,7 @@ class Evaluator:
     def _surrogate(self, u):
         theta = self.space.values(u, xp=jnp)
         plant, _, reference, schedule, *rest = self.arguments
-        result = _sim._simulate(plant, self.controller(theta), reference, schedule, *rest, self.substeps,
+        result = _simulate(plant, self.controller(theta), reference, schedule, *rest, self.substeps,
                                 layout=self.layout)
         metrics = self.summary(result, plant, schedule)
         return metrics["surrogate"], metrics
