@@ -182,13 +182,13 @@ def test_the_cache_stays_under_its_size_bound(cache, monkeypatch):
 
 
 def test_the_key_follows_the_code_and_the_versions(monkeypatch):
-    from robotadapt.native import _graphs
+    from robotadapt import _source
 
     inputs = (sam_task_map(), PUSH, 0.02)
     key = _cache.reference_key("admittance", inputs)
     assert key == _cache.reference_key("admittance", inputs) and len(key) == 64
     assert key != _cache.reference_key("other", inputs)
-    monkeypatch.setattr(_graphs, "source_hash", lambda modules=(): "edited")
+    monkeypatch.setattr(_source, "source_hash", lambda modules=(): "edited")
     assert _cache.reference_key("admittance", inputs) != key
     monkeypatch.undo()
     monkeypatch.setattr(np, "__version__", "0.0")

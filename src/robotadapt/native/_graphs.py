@@ -12,7 +12,7 @@ loop's state and records (:class:`~robotadapt.native._program.LoopProgram`'s
   leaves' values, the models' geometry (:class:`~robotadapt.sim._structure.Structure`, by
   value), the sensor kind, ``substeps`` and the number of coordinates;
 * the versions of JAX, equinox and NumPy, and a hash of the sources of robotadapt's physics
-  (:data:`CORE`) and of the modules defining the run's classes (:func:`source_hash`), so a
+  (:data:`robotadapt._source.CORE`) and of the modules defining the run's classes (:func:`robotadapt._source.source_hash`), so a
   change of the code that builds the graph is a new key.
 
 A run is cached only when every part of it is known to the key: every class of its pytrees
@@ -29,7 +29,6 @@ entry that cannot be read is ignored and rewritten.
 from __future__ import annotations
 
 import enum
-import functools
 import hashlib
 import os
 import pickle
@@ -38,59 +37,13 @@ from pathlib import Path
 
 import jax
 
+from .._source import is_ours, node_types, source_hash
 from ._build import cache_dir
 
 FORMAT = 1
 """Version of the entries' layout (part of every key)."""
 
 _PLAIN = (type(None), bool, int, float, str)
-
-
-CORE = ("control", "dynamics", "model", "native", "reference", "sim")
-"""The subpackages (with ``_jax.py``, ``errors.py``, ``limits.py``) whose code builds every loop's
-graph: their sources are part of every key."""
-
-
-@functools.lru_cache(maxsize=64)
-def source_hash(modules: tuple = ()) -> str:
-    """SHA-256 of the sources of robotadapt's :data:`CORE` subpackages and of ``modules`` (dotted names).
-
-    ``modules`` are the modules defining the classes of a run's pytrees (e.g. a plant's
-    constraint in ``robotadapt.sam``): the code whose methods the trace runs besides the core.
-    The rest of the package (commands, configuration, reports, studies, tuning) builds the
-    run's objects, whose content the key records, and does not enter the trace.
-    """
-    root = Path(__file__).resolve().parents[1]
-    paths = {path for name in CORE for path in (root / name).rglob("*.py")}
-    paths |= {root / name for name in ("_jax.py", "errors.py", "limits.py")}
-    for module in modules:
-        relative = Path(*module.split(".")[1:])
-        package = root / relative / "__init__.py"
-        paths.add(package if package.exists() else (root / relative).with_suffix(".py"))
-    digest = hashlib.sha256()
-    for path in sorted(p for p in paths if p.exists()):
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(b"\0")
-        digest.update(path.read_bytes())
-        digest.update(b"\0")
-    return digest.hexdigest()
-
-
-def _ours(kind) -> bool:
-    module = getattr(kind, "__module__", "") or ""
-    return module == "robotadapt" or module.startswith("robotadapt.")
-
-
-def _node_types(tree) -> set:
-    """The types of every node and leaf of ``tree`` (``is_leaf`` sees each subtree)."""
-    seen = set()
-
-    def visit(node):
-        seen.add(type(node))
-        return False
-
-    jax.tree.flatten(tree, is_leaf=visit)
-    return seen
 
 
 def _static_text(leaf) -> str | None:
@@ -101,7 +54,7 @@ def _static_text(leaf) -> str | None:
         return f"{type(leaf).__module__}.{type(leaf).__qualname__}.{leaf.name}"
     if isinstance(leaf, tuple) and all(isinstance(item, _PLAIN) for item in leaf):
         return repr(leaf)
-    if _ours(type(leaf)) and type(leaf).__repr__ is not object.__repr__:
+    if is_ours(type(leaf)) and type(leaf).__repr__ is not object.__repr__:
         return f"{type(leaf).__module__}.{type(leaf).__qualname__}:{leaf!r}"
     return None
 
@@ -135,20 +88,20 @@ def structure_key(dynamic, static_tree, splits, sensor_static, substeps: int, n_
 
     types = set()
     for tree in (dynamic, static_tree, sensor_static):
-        types |= _node_types(tree)
+        types |= node_types(tree)
     if summary is not None:
-        if not _ours(type(summary)):
+        if not is_ours(type(summary)):
             return None
         types.add(type(summary))
     allowed = _PLAIN + (tuple, list, dict, np.ndarray, jax.ShapeDtypeStruct, jax.Array)
-    if any(not (_ours(kind) or issubclass(kind, allowed)) for kind in types):
+    if any(not (is_ours(kind) or issubclass(kind, allowed)) for kind in types):
         return None
     statics = [_static_text(leaf) for leaf in jax.tree.leaves(static_tree) + jax.tree.leaves(sensor_static)]
     if any(text is None for text in statics):
         return None
     parts = [
         f"format {FORMAT}", f"jax {jax.__version__}", f"equinox {eqx.__version__}", f"numpy {np.__version__}",
-        f"robotadapt {source_hash(tuple(sorted({kind.__module__ for kind in types if _ours(kind)})))}",
+        f"robotadapt {source_hash(tuple(sorted({kind.__module__ for kind in types if is_ours(kind)})))}",
         "types " + " ".join(sorted(f"{kind.__module__}.{kind.__qualname__}" for kind in types)),
         "dynamic " + str(jax.tree.structure(dynamic)),
         "shapes " + repr([(tuple(np.shape(leaf)), str(np.dtype(leaf.dtype))) for leaf in jax.tree.leaves(dynamic)]),

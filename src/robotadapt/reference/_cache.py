@@ -10,7 +10,7 @@ are stored here under a key of *everything* that determines them:
   and the machine (architecture and the CPU's instruction-set flags, which XLA's CPU code
   generation follows);
 * a hash of the sources of robotadapt's physics and of the modules defining the inputs'
-  classes (:func:`robotadapt.native._graphs.source_hash`, the key of the cached loop graphs):
+  classes (:func:`robotadapt._source.source_hash`, as for the cached loop graphs):
   any change of the code that computes the samples is a new key;
 * the inputs' tree structure with their static fields (joint kinds, push shapes, rows), and
   every array leaf's dtype, shape and bytes (the numbers exactly, not a printout).
@@ -115,11 +115,11 @@ def reference_key(name: str, inputs) -> str | None:
     import jax
     import jaxlib
 
-    from ..native._graphs import _node_types, _ours, source_hash
+    from .._source import is_ours, node_types, source_hash
 
-    types = _node_types(inputs)
+    types = node_types(inputs)
     allowed = (type(None), bool, int, float, str, tuple, list, dict, np.ndarray, np.generic, jax.Array)
-    if any(not (_ours(kind) or issubclass(kind, allowed)) for kind in types):
+    if any(not (is_ours(kind) or issubclass(kind, allowed)) for kind in types):
         return None
     leaves, treedef = jax.tree.flatten(inputs)
     data = [_leaf_bytes(leaf) for leaf in leaves]
@@ -133,7 +133,7 @@ def reference_key(name: str, inputs) -> str | None:
                  f"equinox {eqx.__version__}", f"numpy {np.__version__}", f"machine {machine_text()}",
                  f"device {jax.devices()[0].platform} {jax.devices()[0].device_kind}",
                  f"xla flags {os.environ.get('XLA_FLAGS', '')}",
-                 f"robotadapt {source_hash(tuple(sorted({kind.__module__ for kind in types if _ours(kind)})))}",
+                 f"robotadapt {source_hash(tuple(sorted({kind.__module__ for kind in types if is_ours(kind)})))}",
                  "types " + " ".join(sorted(f"{kind.__module__}.{kind.__qualname__}" for kind in types)),
                  "tree " + structure):
         digest.update(part.encode())
