@@ -196,6 +196,11 @@ def build_schedule(scenario: Scenario, plant) -> ParameterSchedule | None:
                                     for event in scenario.events], attach=True)
 
 
+def has_workspace(scenario: Scenario) -> bool:
+    """Whether a scenario's runs have a declared workspace (its reference's ``x_range``; :func:`build_run_options`)."""
+    return scenario.reference.x_range is not None
+
+
 def build_run_options(scenario: Scenario) -> dict:
     """The scenario's keyword arguments of :func:`~robotadapt.sim.simulate` beyond models and reference.
 
@@ -212,7 +217,7 @@ def build_run_options(scenario: Scenario) -> dict:
     """
     noise, simulation = scenario.noise, scenario.simulation
     x_range = scenario.reference.x_range
-    workspace = None if x_range is None else Workspace(
+    workspace = None if not has_workspace(scenario) else Workspace(
         [-np.inf, x_range[0]], [np.inf, x_range[1]], stop=simulation.stop_on_workspace_exit)
     return {"noise": None if noise is None else MeasurementNoise(np.asarray(noise.q_std), np.asarray(noise.qd_std),
                                                                  np.asarray(noise.q_quantum)),

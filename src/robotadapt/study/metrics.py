@@ -54,7 +54,7 @@ from ..errors import ConfigError, SimulationError
 from ..registry import PARAMETER_COMBINATIONS
 from ..sim.events import ParameterSchedule, with_link_mass
 from ..sim.status import Status
-from .build import build_run_options, payload_link
+from .build import build_run_options, has_workspace, payload_link
 
 BEST_FIT_STRIDE = 10
 """Every this many samples of a run enter the least-squares best fit."""
@@ -353,7 +353,7 @@ def metrics_for(scenario, spec) -> RunMetrics:
                       payload_weights=weights,
                       lower=None if adaptation is None else tuple(map(float, adaptation.lower)),
                       upper=None if adaptation is None else tuple(map(float, adaptation.upper)),
-                      workspace=build_run_options(scenario)["workspace"] is not None)
+                      workspace=has_workspace(scenario))
 
 
 # ------------------------------------------------------------------------------------------
