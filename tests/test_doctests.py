@@ -20,7 +20,7 @@ SOURCE = Path(robotadapt.__file__).parent
 SLOW = frozenset({
     "robotadapt.dynamics.symbolic",      # 5.6 s: sympy derivations and simplification
     "robotadapt.identify._excitation",   # 6.5 s: optimised excitation trajectories
-    "robotadapt.native._simulate",       # 12.6 s cold: traces and compiles closed loops in C
+    "robotadapt.native._api",            # 12.6 s cold: traces and compiles closed loops in C
     "robotadapt.study.metrics",          # 10.3 s cold: compiles the metrics program
     "robotadapt.sweep.spec",             # 12.7 s cold: simulates the regressor columns of groups
     "robotadapt.sim.batch",              # 10.6 s: compiles batched simulations
