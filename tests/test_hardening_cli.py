@@ -19,6 +19,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -232,6 +233,28 @@ def test_internal_error_traceback_only_with_debug(monkeypatch, capsys):
     status, _, err = run_cli(["show", "thesis-case3"], capsys)
     assert status == 3 and "Traceback (most recent call last)" in err and "ZeroDivisionError" in err
     assert err.strip().splitlines()[-1].startswith("robotadapt show: internal error: ZeroDivisionError: division")
+
+
+def test_a_ctrl_c_swallowed_as_unraisable_still_interrupts(monkeypatch):
+    """A KeyboardInterrupt raised in a ``__del__`` (or a gc callback) reaches sys.unraisablehook, not the
+    code that runs; keep_interrupts delivers it again, which interrupts the code that runs then."""
+    monkeypatch.setattr(sys, "unraisablehook", sys.unraisablehook)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)   # not SIG_IGN, as in a terminal
+    try:
+        _exit.keep_interrupts()
+        _exit.keep_interrupts()   # idempotent
+
+        class Finaliser:
+            def __del__(self):
+                raise KeyboardInterrupt
+
+        with pytest.raises(KeyboardInterrupt):
+            Finaliser()   # collected at once: its __del__'s interrupt is unraisable
+            deadline = time.monotonic() + 10 * _exit.REARM_DELAY + 5.0
+            while time.monotonic() < deadline:   # the SIGINT delivered again interrupts this loop
+                pass
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def test_ctrl_c_prints_one_line_and_exits_130(tmp_path):

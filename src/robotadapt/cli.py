@@ -88,6 +88,7 @@ def _one_line(text, limit: int = 300) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``robotadapt`` script; returns the exit status (module docstring)."""
     prefix = "robotadapt"
+    _exit.keep_interrupts()
     try:
         parser = build_parser()
         try:

@@ -25,6 +25,10 @@ Examples
 
 from __future__ import annotations
 
+import _thread
+import sys
+import threading
+
 from ..errors import RobotadaptError, SimulationError
 
 OK = 0
@@ -37,6 +41,9 @@ INTERNAL_ERROR = 3
 """An unexpected exception: a bug in robotadapt."""
 INTERRUPTED = 130
 """Interrupted by Ctrl-C (128 + SIGINT, the shell's convention)."""
+
+REARM_DELAY = 0.01
+"""Seconds after a swallowed Ctrl-C at which :func:`keep_interrupts` delivers it again."""
 
 DEBUG_VARIABLE = "ROBOTADAPT_DEBUG"
 """Environment variable: set to ``1`` to get the full traceback of an internal error."""
@@ -51,3 +58,30 @@ def status_of(error: BaseException) -> int:
     if isinstance(error, RobotadaptError):
         return BAD_INPUT
     return INTERNAL_ERROR
+
+
+def keep_interrupts() -> None:
+    """Make a Ctrl-C that the interpreter would swallow interrupt the command all the same.
+
+    A ``KeyboardInterrupt`` raised while Python runs a garbage-collector callback (JAX
+    registers one, ``_xla_gc_callback``) or a ``__del__`` does not propagate: the interpreter
+    hands it to :data:`sys.unraisablehook` ("Exception ignored in ...") and goes on, so the
+    command would run to its end and exit 0. The hook installed here delivers SIGINT again
+    :data:`REARM_DELAY` later, which interrupts the code that runs then; every other unraisable exception goes
+    to the previous hook. Installing it twice keeps one.
+    """
+    previous = sys.unraisablehook
+    if getattr(previous, "keeps_interrupts", False):
+        return
+
+    def hook(unraisable):
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            # Raised here (signal.raise_signal, or interrupt_main from this thread) the handler runs
+            # inside this hook, which swallows it again: a moment later, from another thread, it
+            # interrupts the code the main thread runs by then (and is re-armed if swallowed again).
+            threading.Timer(REARM_DELAY, _thread.interrupt_main).start()
+            return
+        previous(unraisable)
+
+    hook.keeps_interrupts = True
+    sys.unraisablehook = hook
