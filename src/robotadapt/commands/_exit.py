@@ -42,7 +42,7 @@ INTERNAL_ERROR = 3
 INTERRUPTED = 130
 """Interrupted by Ctrl-C (128 + SIGINT, the shell's convention)."""
 
-REARM_DELAY = 0.01
+REARM_DELAY = 0.001
 """Seconds after a swallowed Ctrl-C at which :func:`keep_interrupts` delivers it again."""
 
 DEBUG_VARIABLE = "ROBOTADAPT_DEBUG"
