@@ -459,7 +459,45 @@ def table(results: dict) -> str:
             lines.append(f"| {chain} | {label} | {f['ours_single_call_us']:.2f} | {f['ours_scalar_jit_single_call_us']:.2f} | "
                          f"{f['ours_in_compiled_loop_us']:.3f} | {f['ours_batched_per_eval_us']:.3f} | "
                          f"{f['ours_scalar_jit_batched_per_eval_us']:.3f} | {f['pinocchio_per_call_us']:.2f} |")
+    if "native" in results:
+        lines += native_table(results["native"])
     return "\n".join(lines) + "\n"
+
+
+def native_table(native: dict) -> list[str]:
+    """The ``native`` block of ``results.json`` as Markdown lines (issue 11's figures side by side)."""
+    def number(value, digits=1):
+        return "-" if value is None else f"{value:.{digits}f}"
+
+    loop = native.get("batch_loop_ns_per_sample_and_run", {})
+    lines = ["", "## Native backend (generated C)", "",
+             "| figure | native | beside it |", "|---|---:|---|",
+             f"| thesis case-3 run (s) | {native['thesis_run_s']:.4f} | JAX {native['jax_thesis_run_s']:.3f} s: "
+             f"{native['speedup_vs_jax']:.1f}x; Python + Pinocchio loop: {native['speedup_vs_pinocchio_loop']:.1f}x |",
+             f"| per sample (us) | {native['native_us_per_sample']:.3f} | {native['loop_operations_per_sample']} "
+             f"operations |",
+             f"| compile, cold / cached (s) | {native['compile_cold_s']:.2f} / {native['compile_cached_s']:.3f} | |",
+             f"| exported controller step (ns) | {native['controller_step_ns']:.1f} | "
+             f"{native['controller_step_operations']} operations |"]
+    jax_rates = native.get("jax_batch_runs_per_s", {})
+    for size, rate in native["batch_runs_per_s"].items():
+        beside = f"JAX {jax_rates[size]:.1f}" if size in jax_rates else ""
+        lines.append(f"| batch of {size}, runs/s | {rate:.1f} | {beside} |")
+    for label in ("metrics_in_loop", "records"):
+        if label in loop:
+            entry = loop[label]
+            lines.append(f"| C loop, one thread, {label.replace('_', ' ')} (ns per sample and run) | "
+                         f"{entry['lanes_ns']:.0f} ({loop['lanes']} lanes) | scalar {entry['scalar_ns']:.0f}: "
+                         f"{entry['lanes_speedup']:.2f}x; {entry['operations_per_sample']} operations |")
+    if native.get("sweep_10000_local_cluster_s") is not None:
+        lines.append(f"| 10 000-run sweep, 2 workers (s) | {native['sweep_10000_local_cluster_s']:.1f} | |")
+    lines += ["", "Per call from Python on NumPy arrays (us):", "", "| chain | algorithm | native | Pinocchio |",
+              "|---|---|---:|---:|"]
+    for chain, entry in native["algorithms_us_per_call"].items():
+        for algorithm, figures in entry.items():
+            lines.append(f"| {chain} | {algorithm} | {number(figures['native'], 2)} | "
+                         f"{number(figures['pinocchio'], 2)} |")
+    return lines
 
 
 def main(argv=None) -> int:
