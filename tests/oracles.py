@@ -93,6 +93,17 @@ class Robot(NamedTuple):
         return ra.Chain(links, gravity=self.gravity)
 
 
+def relative_error(got, expected):
+    """Largest ``|got - expected|`` relative to the largest ``|expected|``; NaN and infinities must match exactly."""
+    got, expected = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
+    assert got.shape == expected.shape
+    assert np.array_equal(np.isnan(got), np.isnan(expected))
+    finite = np.isfinite(expected)
+    assert np.array_equal(got[~finite], expected[~finite], equal_nan=True)
+    scale = max(np.max(np.abs(expected[finite]), initial=0.0), 1e-300)
+    return float(np.max(np.abs(got[finite] - expected[finite]), initial=0.0) / scale)
+
+
 def random_inertia(rng, scale=1.0):
     """A physical inertia tensor: principal moments from a random mass distribution, rotated.
 

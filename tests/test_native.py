@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from oracles import relative_error
 
 import robotadapt as ra
 from robotadapt.control.base import Measurement, Setpoint
@@ -45,17 +46,6 @@ def cache_dir(tmp_path_factory):
         os.environ.pop("ROBOTADAPT_CACHE_DIR")
     else:
         os.environ["ROBOTADAPT_CACHE_DIR"] = saved
-
-
-def relative_error(got, expected):
-    """Largest |got - expected| relative to the largest |expected| (NaN must match NaN)."""
-    got, expected = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
-    assert got.shape == expected.shape
-    assert np.array_equal(np.isnan(got), np.isnan(expected))
-    finite = np.isfinite(expected)
-    assert np.array_equal(got[~finite], expected[~finite], equal_nan=True)
-    scale = max(np.max(np.abs(expected[finite]), initial=0.0), 1e-300)
-    return float(np.max(np.abs(got[finite] - expected[finite]), initial=0.0) / scale)
 
 
 # ---------------------------------------------------------------------------------------------

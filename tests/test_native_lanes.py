@@ -23,6 +23,7 @@ import os
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from oracles import relative_error
 
 import robotadapt as ra
 from robotadapt import native
@@ -52,16 +53,6 @@ def cache_dir(tmp_path_factory):
         os.environ.pop("ROBOTADAPT_CACHE_DIR")
     else:
         os.environ["ROBOTADAPT_CACHE_DIR"] = saved
-
-
-def relative_error(got, expected):
-    """Largest |got - expected| relative to the largest |expected| (NaN must match NaN)."""
-    got, expected = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
-    assert got.shape == expected.shape
-    assert np.array_equal(np.isnan(got), np.isnan(expected))
-    finite = np.isfinite(expected)
-    scale = max(np.max(np.abs(expected[finite]), initial=0.0), 1e-300)
-    return float(np.max(np.abs(got[finite] - expected[finite]), initial=0.0) / scale)
 
 
 SENSOR = SensorOptions("filtered", 0.02)
