@@ -182,3 +182,27 @@ def test_runs_with_other_sensor_options_do_not_share_a_batch(directory):
     together, alone = rows(2), rows(1)
     assert together == alone
     assert together[0] != together[1]
+
+
+def test_each_point_gets_the_reference_of_its_own_transducer_and_plant():
+    # The pieces' cache once keyed the reference by [reference] and the timing only: a sweep over a
+    # [transducer] key ran every point with the first point's filter. Oracle: the uncached builder.
+    import numpy as np
+    import jax
+
+    from robotadapt.config import load
+    from robotadapt.study.build import build_reference
+
+    def leaves(reference):
+        return [np.asarray(leaf) for leaf in jax.tree.leaves(reference)]
+
+    built = []
+    for time_constant in (0.02, 0.5):
+        scenario = load("thesis-case3", {"transducer.white_std": 0.3, "transducer.filter.kind": "first_order",
+                                         "transducer.filter.time_constant": time_constant,
+                                         "simulation.duration": 0.5, "events[0].time": 0.25})
+        got = engine._pieces(scenario, scenario.controllers[0])[1]
+        expected = build_reference(scenario)
+        assert all(np.array_equal(a, b) for a, b in zip(leaves(got), leaves(expected), strict=True))
+        built.append(got)
+    assert not all(np.array_equal(a, b) for a, b in zip(leaves(built[0]), leaves(built[1])))

@@ -56,6 +56,7 @@ import numpy as np
 from .._io import atomic_path, write_text_atomic
 from ..config import apply_overrides, locate, parse
 from ..config.loading import _split as split_key_path, expand
+from ..config.schema import _check_memory
 from ..errors import ConfigError, RobotadaptError
 from ..native._errors import NativeUnavailable
 from ..sim.backend import choose_backend
@@ -374,9 +375,13 @@ def _pieces(scenario, spec, extra=None):
         return data["plant"]
 
     plant = _built("plant", (scenario.plant,), lambda: _json_text(plant_data()), lambda: runner.build_plant(scenario))
-    reference = _built("reference", (scenario.reference, scenario.simulation),
+    # build_reference reads the transducer (an online reference and its filter) and the plant (a
+    # task-space path is mapped through its kinematics) besides the reference and the timing.
+    reference = _built("reference", (scenario.reference, scenario.simulation, scenario.transducer, scenario.plant),
                        lambda: _json_text([scenario.reference.to_dict(), scenario.simulation.duration,
-                                           scenario.simulation.dt]),
+                                           scenario.simulation.dt,
+                                           None if scenario.transducer is None else scenario.transducer.to_dict(),
+                                           plant_data()]),
                        lambda: runner.build_reference(scenario))
     schedule = _built("schedule", (scenario.plant, scenario.events),
                       lambda: _json_text([plant_data(), [event.to_dict() for event in scenario.events]]),
@@ -538,7 +543,11 @@ class _Composer:
             else:
                 controllers[unit[1]] = scenario.controllers[unit[1]]
         controllers = _identical("controllers", tuple(controllers), lambda: tuple(controllers))
-        return dataclasses.replace(base, events=events, controllers=controllers)
+        scenario = dataclasses.replace(base, events=events, controllers=controllers)
+        # The one check of the whole scenario an axis's own part cannot make: every controller's
+        # recorded series together (two controller axes may each pass alone).
+        _check_memory(scenario, scenario.source)
+        return scenario
 
 
 def _value_key(tree):
