@@ -24,7 +24,8 @@ def source_hash(modules: tuple = ()) -> str:
     """SHA-256 of the sources of robotadapt's :data:`CORE` subpackages and of ``modules`` (dotted names).
 
     ``modules`` are the modules defining the classes of a run's pytrees (e.g. a plant's
-    constraint in ``robotadapt.sam``): the code whose methods the trace runs besides the core.
+    constraint in ``robotadapt.sam``): the code whose methods the trace runs besides the core;
+    each enters with its whole top-level subpackage (all of ``robotadapt/sam/``).
     The rest of the package (commands, configuration, reports, studies, tuning) builds the
     run's objects, whose content the key records, and does not enter the trace.
     """
@@ -32,9 +33,13 @@ def source_hash(modules: tuple = ()) -> str:
     paths = {path for name in CORE for path in (root / name).rglob("*.py")}
     paths |= {root / name for name in ("_jax.py", "errors.py", "limits.py")}
     for module in modules:
-        relative = Path(*module.split(".")[1:])
-        package = root / relative / "__init__.py"
-        paths.add(package if package.exists() else (root / relative).with_suffix(".py"))
+        # The module's whole top-level subpackage: its classes read constants and helpers from
+        # their siblings (the SAM's constraint reads sam/_data.py), not only from their own file.
+        top = module.split(".")[1:2]
+        if not top:
+            continue
+        package = root / top[0]
+        paths |= set(package.rglob("*.py")) if package.is_dir() else {package.with_suffix(".py")}
     digest = hashlib.sha256()
     for path in sorted(p for p in paths if p.exists()):
         digest.update(str(path.relative_to(root)).encode())

@@ -210,7 +210,9 @@ def stored(reference):
     docs/performance.md). A division is not cheap, so XLA stores a divided value once. The
     divisor is ``reference * 0 + 1``, a value XLA does not fold (``x * 0`` is not 0 for every
     float), exactly 1.0 for finite ``reference``; ``x / 1.0 == x`` exactly, and the
-    scalar evaluation (:mod:`robotadapt.sim.scalarize`) folds it all away.
+    scalar evaluation (:mod:`robotadapt.sim.scalarize`) folds it all away. For an infinite
+    ``reference`` the divisor is NaN, so every stored value is NaN where the recursion alone
+    might have kept an infinity (a pose at infinity has no finite dynamics either way).
 
     Parameters
     ----------

@@ -132,7 +132,7 @@ def reference_key(name: str, inputs) -> str | None:
     for part in (f"format {FORMAT}", f"generator {name}", f"jax {jax.__version__}", f"jaxlib {jaxlib.__version__}",
                  f"equinox {eqx.__version__}", f"numpy {np.__version__}", f"machine {machine_text()}",
                  f"device {jax.devices()[0].platform} {jax.devices()[0].device_kind}",
-                 f"xla flags {os.environ.get('XLA_FLAGS', '')}",
+                 f"xla flags {os.environ.get('XLA_FLAGS', '')}", f"x64 {jax.config.jax_enable_x64}",
                  f"robotadapt {source_hash(tuple(sorted({kind.__module__ for kind in types if is_ours(kind)})))}",
                  "types " + " ".join(sorted(f"{kind.__module__}.{kind.__qualname__}" for kind in types)),
                  "tree " + structure):

@@ -129,7 +129,7 @@ class RunMetrics:
         terms = self.terms(plant, schedule.times, interval_ends(t, schedule.times), t, result.q, result.q_desired,
                            tau[1:], tau[:-1], False, result.estimates, result.parameter_names, bounds)
         reduced = {name: REDUCTIONS[kind](value) for name, (kind, value) in terms.items()}
-        return self.finish(reduced, result, schedule.times, t.shape[0], bounds)
+        return self.finish(reduced, result, schedule.times, t.shape[0])
 
     def _bounds(self, bounds):
         if bounds is None and self.adaptive and self.lower is not None and self.upper is not None:
@@ -180,7 +180,7 @@ class RunMetrics:
                 out[f"payload_{window}_samples_{index}"] = ("sum", mask.astype(t.dtype))
         return out
 
-    def finish(self, reduced, result, events, samples: int, bounds=None) -> dict:
+    def finish(self, reduced, result, events, samples: int) -> dict:
         """The :meth:`nested` dict from the reduced :meth:`terms` and the run's status fields.
 
         ``result`` needs its status, failure, saturation and workspace fields and names only
