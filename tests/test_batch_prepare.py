@@ -18,7 +18,7 @@ import pytest
 import robotadapt as ra
 from robotadapt.errors import ModelError
 from robotadapt.reference import point_to_point
-from robotadapt.sim import MeasurementNoise, Workspace, payload_schedule
+from robotadapt.sim import MeasurementNoise, Workspace, _structure, payload_schedule
 from robotadapt.sim.batch import Run, simulate_batch, structure_key
 
 batch = importlib.import_module("robotadapt.sim.batch")
@@ -55,7 +55,7 @@ def test_key_equals_jax_prng_key(seed):
 def test_with_model_equals_tree_at(pieces):
     _, controller, _ = pieces
     other = ra.sam.simple_parameter_model(ra.sam.TABLE_4_1_TRUE)
-    mine = batch._with_model(controller, other)
+    mine = _structure._with_model(controller, other)
     theirs = eqx.tree_at(lambda c: c.model, controller, other)
     assert type(mine) is type(theirs)
     assert jax.tree.structure(mine) == jax.tree.structure(theirs)

@@ -3,8 +3,8 @@
 :func:`split_structure` takes out of a model the array leaves its parameters do not depend on
 (DH constants, gravity, parameter maps) as a hashable :class:`Structure`, which the jit cache
 keys on; :func:`merge_structure` puts them back inside the compiled function. :func:`split_parts`
-does it for a plant and a controller's model, remembered per model object
-(:func:`_memo_by_identity`) so batches and sweeps split each model once.
+does it for a plant and a controller's model, remembered per model's leaf objects
+(:func:`_split_structure_of`) so batches and sweeps split each model once.
 """
 
 from __future__ import annotations
@@ -111,20 +111,41 @@ _SPLIT_MODELS: dict = {}
 
 
 def _split_structure_of(model):
-    """:func:`split_structure`, remembered per model object (batches and sweeps share their models)."""
-    return _memo_by_identity(_SPLIT_MODELS, (model,), lambda: split_structure(model))
+    """:func:`split_structure`, remembered per tree structure and leaf objects: runs made by
+    ``eqx.tree_at`` or built from equal settings hold copies of one model whose leaves are the very
+    same arrays (the copy's split is the original's), and batches and sweeps share their models."""
+    leaves, treedef = jax.tree.flatten(model)
+    key = (treedef, tuple(map(id, leaves)))
+    hit = _SPLIT_MODELS.get(key)
+    if hit is None or any(kept is not leaf for kept, leaf in zip(hit[0], leaves)):
+        if len(_SPLIT_MODELS) > 1024:
+            _SPLIT_MODELS.clear()
+        hit = _SPLIT_MODELS[key] = (leaves, split_structure(model))
+    return hit[1]
+
+
+def _with_model(controller, model):
+    """``eqx.tree_at(lambda c: c.model, controller, model)`` (a copy of ``controller`` whose ``model`` field is
+    ``model``), by one level of flattening instead of ``tree_at``'s walk of the whole controller (~0.6 ms)."""
+    children, treedef = jax.tree_util.tree_flatten_with_path(controller, is_leaf=lambda node: node is not controller)
+    fields = [i for i, (path, _) in enumerate(children) if path == (jax.tree_util.GetAttrKey("model"),)]
+    if len(fields) != 1:
+        return eqx.tree_at(lambda c: c.model, controller, model)
+    leaves = [leaf for _, leaf in children]
+    leaves[fields[0]] = model
+    return jax.tree.unflatten(treedef, leaves)
 
 
 def split_parts(plant, controller):
-    """:func:`split_structure` of the plant and of the controller's model.
+    """:func:`split_structure` of the plant and of the controller's model, each remembered
+    (:func:`_split_structure_of`), so a run costs one :func:`_with_model`.
 
     Returns ``(plant_rest, controller_rest, splits)``, the first three arguments of
     :func:`robotadapt.sim.simulate._simulate_structured`.
     """
     plant_rest, plant_split = _split_structure_of(plant)
     model_rest, model_split = _split_structure_of(controller.model)
-    controller_rest = eqx.tree_at(lambda c: c.model, controller, model_rest)
-    return plant_rest, controller_rest, (plant_split, model_split)
+    return plant_rest, _with_model(controller, model_rest), (plant_split, model_split)
 
 
 def _static_key(value):

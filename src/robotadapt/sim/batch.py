@@ -34,7 +34,7 @@ from .backend import choose_backend, run_on_backend
 from .cache import enable_compilation_cache
 from ..limits import check_run_size
 from .scalarize import BATCH_COPY_LIMIT
-from ._structure import _Static, _split_structure_of, _static_key
+from ._structure import _Static, _static_key, split_parts
 
 # ``robotadapt.sim.simulate`` is shadowed by the function of that name in the package namespace.
 _sim = importlib.import_module("robotadapt.sim.simulate")
@@ -123,43 +123,6 @@ class _Prepared:
                                                          for i, leaf in enumerate(self.leaves)]))
 
 
-def _with_model(controller, model):
-    """``eqx.tree_at(lambda c: c.model, controller, model)`` (a copy of ``controller`` whose ``model`` field is
-    ``model``), by one level of flattening instead of ``tree_at``'s walk of the whole controller (~0.6 ms)."""
-    children, treedef = jax.tree_util.tree_flatten_with_path(controller, is_leaf=lambda node: node is not controller)
-    fields = [i for i, (path, _) in enumerate(children) if path == (jax.tree_util.GetAttrKey("model"),)]
-    if len(fields) != 1:
-        return eqx.tree_at(lambda c: c.model, controller, model)
-    leaves = [leaf for _, leaf in children]
-    leaves[fields[0]] = model
-    return jax.tree.unflatten(treedef, leaves)
-
-
-_SPLIT_MODELS: dict = {}
-
-
-def _split_model(model):
-    """:func:`~robotadapt.sim.simulate.split_structure` of ``model``, remembered per tree structure and leaf
-    objects: runs made by ``eqx.tree_at`` or built from equal settings hold copies of one model whose
-    leaves are the very same arrays (the copy's split is the original's)."""
-    leaves, treedef = jax.tree.flatten(model)
-    key = (treedef, tuple(map(id, leaves)))
-    hit = _SPLIT_MODELS.get(key)
-    if hit is None or any(kept is not leaf for kept, leaf in zip(hit[0], leaves)):
-        if len(_SPLIT_MODELS) > 1024:
-            _SPLIT_MODELS.clear()
-        hit = _SPLIT_MODELS[key] = (leaves, _split_structure_of(model))
-    return hit[1]
-
-
-def _split(plant, controller):
-    """:func:`~robotadapt.sim.simulate.split_parts`; each model's split is remembered (:func:`_split_model`),
-    so a run costs one :func:`_with_model`."""
-    plant_rest, plant_split = _split_model(plant)
-    model_rest, model_split = _split_model(controller.model)
-    return plant_rest, _with_model(controller, model_rest), (plant_split, model_split)
-
-
 def _online(reference) -> bool:
     return isinstance(reference, _sim.OnlineAdmittance)
 
@@ -173,7 +136,7 @@ def _prepare(run: Run, reference, sensor) -> _Prepared:
     arguments = _sim.prepare(run.plant, run.controller, reference, schedule=run.schedule, noise=run.noise,
                              sensor=sensor, torque_limit=run.torque_limit, divergence_bound=run.divergence_bound,
                              seed=run.seed, workspace=run.workspace)
-    plant_rest, controller_rest, splits = _split(arguments[0], arguments[1])
+    plant_rest, controller_rest, splits = split_parts(arguments[0], arguments[1])
     per_run = (plant_rest, controller_rest, arguments[3], arguments[4], arguments[6], arguments[7], arguments[8],
                arguments[9])
     if _online(reference):

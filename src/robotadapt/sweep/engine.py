@@ -61,6 +61,7 @@ from ..errors import ConfigError, RobotadaptError
 from ..native._errors import NativeUnavailable
 from ..sim.backend import choose_backend
 from ..sim.batch import Run, simulate_batch, structure_key
+from ..sim._structure import _memo_by_identity
 from ..sim.cache import enable_compilation_cache
 from ..sim.result import STATUS_MESSAGES
 from ..study.metrics import RunMetrics, metrics_for
@@ -401,14 +402,8 @@ def _pieces(scenario, spec, extra=None):
 
 
 def _identical(kind, objects, build):
-    """``build()``, remembered for these very ``objects`` (compared by identity)."""
-    key = (kind,) + tuple(map(id, objects))
-    hit = _BY_IDENTITY.get(key)
-    if hit is None or any(kept is not given for kept, given in zip(hit[0], objects)):
-        if len(_BY_IDENTITY) >= _CACHE_LIMIT:
-            _BY_IDENTITY.clear()
-        hit = _BY_IDENTITY[key] = (objects, build())
-    return hit[1]
+    """``build()``, remembered for these very ``objects`` (compared by identity), one cache per ``kind``."""
+    return _memo_by_identity(_BY_IDENTITY.setdefault(kind, {}), tuple(objects), build, limit=_CACHE_LIMIT)
 
 
 @dataclass(frozen=True)
