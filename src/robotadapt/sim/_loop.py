@@ -41,10 +41,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..control.base import Measurement, Setpoint
+from ..control.base import AbstractController, Measurement, Setpoint
 from ..dynamics.linalg import solve_spd
 from ..dynamics.terms import bias_vector, mass_matrix
 from ..errors import ModelError
+from ..model.base import AbstractModel
+from ..reference._admittance import OnlineAdmittance
+from .events import MeasurementNoise, ParameterSchedule
 from .scalarize import is_scalar_array, scalarize, to_scalars
 from .status import Status
 
@@ -56,10 +59,10 @@ class _Parts(eqx.Module):
     controller: AbstractController
     schedule: ParameterSchedule
     noise: MeasurementNoise | None
-    sensor: SensorOptions
+    sensor: object        # robotadapt.sim.SensorOptions (defined by sim.simulate, which imports this module)
     torque_limit: jax.Array
     divergence_bound: jax.Array
-    workspace: Workspace
+    workspace: object     # robotadapt.sim.Workspace, likewise
     dt: jax.Array
     reference: OnlineAdmittance | None = None   # an online reference (its setpoints come from the carry)
 
