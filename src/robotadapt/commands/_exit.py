@@ -28,6 +28,7 @@ from __future__ import annotations
 import _thread
 import sys
 import threading
+import time
 
 from ..errors import RobotadaptError, SimulationError
 
@@ -60,15 +61,28 @@ def status_of(error: BaseException) -> int:
     return INTERNAL_ERROR
 
 
+_REDELIVER = threading.Event()
+"""Set by :func:`keep_interrupts`' hook: a swallowed Ctrl-C is to be delivered again."""
+
+
+def _redeliver_forever() -> None:
+    """The daemon thread of :func:`keep_interrupts`: each swallowed Ctrl-C, :data:`REARM_DELAY` later, again."""
+    while True:
+        _REDELIVER.wait()
+        _REDELIVER.clear()
+        time.sleep(REARM_DELAY)
+        _thread.interrupt_main()
+
+
 def keep_interrupts() -> None:
     """Make a Ctrl-C that the interpreter would swallow interrupt the command all the same.
 
     A ``KeyboardInterrupt`` raised while Python runs a garbage-collector callback (JAX
     registers one, ``_xla_gc_callback``) or a ``__del__`` does not propagate: the interpreter
     hands it to :data:`sys.unraisablehook` ("Exception ignored in ...") and goes on, so the
-    command would run to its end and exit 0. The hook installed here delivers SIGINT again
-    :data:`REARM_DELAY` later, which interrupts the code that runs then; every other unraisable exception goes
-    to the previous hook. Installing it twice keeps one.
+    command would run to its end and exit 0. The hook installed here has a daemon thread
+    deliver SIGINT again :data:`REARM_DELAY` later, which interrupts the code that runs then;
+    every other unraisable exception goes to the previous hook. Installing it twice keeps one.
     """
     previous = sys.unraisablehook
     if getattr(previous, "keeps_interrupts", False):
@@ -76,12 +90,13 @@ def keep_interrupts() -> None:
 
     def hook(unraisable):
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
-            # Raised here (signal.raise_signal, or interrupt_main from this thread) the handler runs
-            # inside this hook, which swallows it again: a moment later, from another thread, it
-            # interrupts the code the main thread runs by then (and is re-armed if swallowed again).
-            threading.Timer(REARM_DELAY, _thread.interrupt_main).start()
+            # Only a flag here: raised inside this hook (signal.raise_signal, interrupt_main from
+            # this thread, or a timer whose start() is still waiting when it fires) the interrupt
+            # is swallowed for good; the thread delivers it once the main thread has left the hook.
+            _REDELIVER.set()
             return
         previous(unraisable)
 
     hook.keeps_interrupts = True
+    threading.Thread(target=_redeliver_forever, name="robotadapt-interrupts", daemon=True).start()
     sys.unraisablehook = hook
